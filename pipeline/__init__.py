@@ -1,0 +1,1 @@
+"""InterAct build toolkit: the library every stage calls."""
