@@ -1,0 +1,1 @@
+"""Typed contracts: params.yaml, the shard index rows and the per-stage manifest."""
