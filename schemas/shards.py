@@ -62,3 +62,17 @@ class StageManifest(BaseModel):
     frame_arrays: dict[str, ArrayInfo]
     objects: list[str]
     synthetic: bool = Field(description="True when built from the toolkit's synthetic fixtures")
+
+
+# Trailing shapes (after the frame axis) of the contract's frame arrays. Arrays not listed
+# here (stage-specific features) are free but must agree across a stage's sequences.
+FRAME_ARRAYS: dict[str, tuple[int, ...]] = {
+    "body/transl": (3,),
+    "body/global_orient": (3,),
+    "body/body_pose": (21, 3),
+    "body/left_hand_pose": (15, 3),
+    "body/right_hand_pose": (15, 3),
+    "object/rotation": (3,),
+    "object/translation": (3,),
+    "markers": (77, 3),
+}

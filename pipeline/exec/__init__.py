@@ -1,0 +1,22 @@
+"""Executors for per-sequence work: serial, a local spawn process pool, or Ray.
+
+Workers return arrays; the stage process alone writes shards (one writer per shard).
+"""
+
+from pipeline.exec.executors import (
+    Executor,
+    Outcome,
+    ProcessExecutor,
+    RayExecutor,
+    SerialExecutor,
+    make_executor,
+)
+
+__all__ = [
+    "Executor",
+    "Outcome",
+    "ProcessExecutor",
+    "RayExecutor",
+    "SerialExecutor",
+    "make_executor",
+]

@@ -25,6 +25,7 @@ from pipeline.store.arrays import (
 from pipeline.store.atomic import atomic_dir
 from pipeline.store.tables import REJECT_SCHEMA, check_version, read_table, write_table
 from schemas.shards import (
+    FRAME_ARRAYS,
     REQUIRED_COLUMNS,
     SCHEMA_KEY,
     SCHEMA_VERSION,
@@ -124,6 +125,13 @@ class StageWriter:
         if seq_id in self._seq_ids:
             raise ContractError(f"sequence {seq_id!r}: seq_id already written in this stage")
         n = int(row["n_frames"])
+        for name, value in frames.items():
+            want = FRAME_ARRAYS.get(name)
+            if want is not None and tuple(np.shape(value)[1:]) != want:
+                raise ContractError(
+                    f"sequence {seq_id!r}: field '{name}' has shape {np.shape(value)}, "
+                    f"expected (n_frames, {', '.join(map(str, want))})"
+                )
         if not self._arrays:
             for name, value in sorted(frames.items()):
                 self._arrays[name] = create_frame_array(

@@ -1,0 +1,133 @@
+"""params.yaml as typed models: every knob of every stage, validated before any work.
+
+Unknown or misspelt keys, wrong types and out-of-range values all fail with one message
+naming the key, the value and what is allowed (`ParamsError`, exit code 2 on the CLI).
+Later stages add their section here and in params.yaml together.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+SOURCE_NAMES = ("grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd")
+TASKS = ("t2i", "a2i", "o2h", "h2o", "p2f", "imitation")
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_default=True)
+
+
+class SourceParams(_Section):
+    root: Path
+    """Folder of this source's release exactly as downloaded (or the synthetic fixture)."""
+
+
+class BodyModelParams(_Section):
+    root: Path
+    """Folder in the smplx layout: <root>/smplx/SMPLX_NEUTRAL.npz, <root>/smplh/SMPLH_MALE.pkl, ..."""
+
+
+class ExecutorParams(_Section):
+    kind: Literal["serial", "process", "ray"] = "process"
+    """serial: in the stage process; process: local spawn pool; ray: a Ray cluster."""
+    workers: int = Field(2, ge=1, le=4096)
+    """Parallel workers (processes, or Ray CPUs)."""
+    address: str | None = None
+    """Ray cluster address (kind: ray); null starts a local Ray."""
+    progress: bool = True
+    """Show a progress bar on per-sequence loops."""
+
+
+class SynthParams(_Section):
+    scale: int = Field(1, ge=1, le=1000)
+    """Multiplies the number of synthetic clips per source (1 = the CI fixture)."""
+    seed: int = Field(0, ge=0)
+    """Seed of every random choice in the synthetic build."""
+
+
+class Params(_Section):
+    """The whole of params.yaml."""
+
+    seed: int = Field(0, ge=0)
+    """Global seed (splits, augmentation, training)."""
+    task: Literal["t2i", "a2i", "o2h", "h2o", "p2f", "imitation"] = "t2i"
+    """Benchmark task: `dvc exp run -S task=h2o`."""
+    data_dir: Path = Path("data")
+    """Where stages write data/<stage>/<source>/."""
+    synthetic: bool = True
+    """True for the built-in fixture build; set false when the roots point at real downloads."""
+    sources: dict[str, SourceParams]
+    """Enabled sources (the dvc.yaml foreach list) and where each one lies."""
+    body_models: BodyModelParams
+    executor: ExecutorParams = ExecutorParams()
+    synth: SynthParams = SynthParams()
+
+    @field_validator("sources")
+    @classmethod
+    def _known_sources(cls, value: dict[str, SourceParams]) -> dict[str, SourceParams]:
+        unknown = sorted(set(value) - set(SOURCE_NAMES))
+        if unknown:
+            raise ValueError(f"unknown source {unknown[0]!r}; allowed: {', '.join(SOURCE_NAMES)}")
+        if not value:
+            raise ValueError(f"no source enabled; list at least one of {', '.join(SOURCE_NAMES)}")
+        return value
+
+
+class ParamsError(ValueError):
+    """params.yaml is not valid; the message names the key, the value and what is allowed."""
+
+
+def _allowed(model: type[BaseModel], loc: tuple) -> str:
+    """The field names allowed at ``loc`` (the parent of the offending key)."""
+    for key in loc[:-1]:
+        field = model.model_fields.get(str(key)) if isinstance(key, str) else None
+        if field is None:
+            if key in SOURCE_NAMES:
+                model = SourceParams
+                continue
+            return ""
+        ann = field.annotation
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            model = ann
+        elif str(key) == "sources":
+            model = SourceParams
+        else:
+            return ""
+    return ", ".join(model.model_fields)
+
+
+def _message(err: ValidationError, path: str, model: type[BaseModel]) -> str:
+    lines = []
+    for e in err.errors():
+        loc = tuple(x for x in e["loc"] if not (isinstance(x, str) and x.startswith("function-")))
+        key = ".".join(str(x) for x in loc) or "<top level>"
+        value = e.get("input")
+        if e["type"] == "extra_forbidden":
+            lines.append(f"{path}: unknown key '{key}' (value {value!r}); allowed keys here: "
+                         f"{_allowed(model, loc) or 'see schemas/params.py'}")
+        elif e["type"] == "missing":
+            lines.append(f"{path}: missing key '{key}'")
+        else:
+            lines.append(f"{path}: '{key}' = {value!r} is not allowed: {e['msg']}")
+    return "\n".join(lines)
+
+
+def load_params(path: str | Path = "params.yaml") -> Params:
+    """Read and validate params.yaml; raise `ParamsError` naming every bad key."""
+    path = Path(path)
+    if not path.exists():
+        raise ParamsError(f"{path}: no params file; run from the project root or pass --params")
+    try:
+        raw: Any = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ParamsError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ParamsError(f"{path}: expected a mapping of keys at the top level, got {type(raw).__name__}")
+    try:
+        return Params.model_validate(raw)
+    except ValidationError as err:
+        raise ParamsError(_message(err, str(path), Params)) from None

@@ -1,0 +1,52 @@
+"""The `interact` command: one subcommand per pipeline stage, plus helpers.
+
+Every stage subcommand reads params.yaml (validated first; exit code 2 when invalid),
+takes --source / --in / --out defaulting from params, and runs outside DVC as well.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from stages.common import PARAMS_OPTION, params_or_exit
+from stages.inspect_cmd import inspect
+
+app = typer.Typer(
+    name="interact",
+    help=(
+        "Build the InterAct / InterAct-X human-object interaction datasets and benchmark "
+        "models on them.\n\nThe stages run in order under DVC (`dvc repro`); each one is also "
+        "a subcommand here. Start with `interact params check`, then `dvc repro`, then "
+        "`interact inspect data/<stage>/<source>`."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+params_app = typer.Typer(help="Validate and show params.yaml.", no_args_is_help=True)
+app.add_typer(params_app, name="params")
+
+
+@params_app.command("check")
+def params_check(params: Path = PARAMS_OPTION) -> None:
+    """Validate params.yaml; exit 2 with a message naming each bad key."""
+    p = params_or_exit(params)
+    Console().print(f"{params}: valid; sources {', '.join(p.sources)}; task {p.task}")
+
+
+@params_app.command("show")
+def params_show(params: Path = PARAMS_OPTION) -> None:
+    """Print params.yaml with every default filled in, as the stages see it."""
+    p = params_or_exit(params)
+    Console().print_json(p.model_dump_json())
+
+
+app.command("inspect")(inspect)
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,45 @@
+"""What every stage command shares: params loading with exit code 2, executor, paths."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+from rich.console import Console
+
+from pipeline.exec import Executor, make_executor
+from schemas.params import Params, ParamsError, load_params
+
+console = Console(stderr=True, soft_wrap=True)
+
+PARAMS_OPTION = typer.Option(
+    Path("params.yaml"), "--params", "-p", help="params.yaml to read (validated before any work)."
+)
+
+
+def params_or_exit(path: Path) -> Params:
+    """Load params; on any error print the message and exit with code 2 (bad usage)."""
+    try:
+        return load_params(path)
+    except ParamsError as err:
+        console.print(f"[red]error:[/red] {err}", markup=True, highlight=False)
+        raise typer.Exit(2) from None
+
+
+def fail(message: str, code: int = 1) -> None:
+    """Stop a stage with a message that says what is wrong and what to do."""
+    console.print(f"[red]error:[/red] {message}", highlight=False)
+    sys.stderr.flush()
+    raise typer.Exit(code)
+
+
+def executor_from(params: Params) -> Executor:
+    ex = params.executor
+    return make_executor(ex.kind, ex.workers, ex.progress, ex.address)
+
+
+def stage_dir(params: Params, stage: str, source: str | None = None) -> Path:
+    """data/<stage>/<source>/ (or data/<stage>/ for stages without a source)."""
+    base = params.data_dir / stage
+    return base / source if source else base
