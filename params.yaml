@@ -29,3 +29,6 @@ executor:
 synth:
   scale: 1                # clips per source multiplier (1 = CI fixture)
   seed: 0
+
+ingest:
+  on_error: skip          # skip: bad items go to rejects.parquet; fail: stop with exit code 1

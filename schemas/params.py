@@ -24,6 +24,10 @@ class _Section(BaseModel):
 class SourceParams(_Section):
     root: Path
     """Folder of this source's release exactly as downloaded (or the synthetic fixture)."""
+    annotations: Path | None = None
+    """Optional segment annotations (InterAct `text#start#end` CSV or HumanML3D text folder)."""
+    options: dict[str, str | float | int | bool | None] = {}
+    """Adapter-specific options, validated by the adapter's own `Options` model."""
 
 
 class BodyModelParams(_Section):
@@ -49,6 +53,11 @@ class SynthParams(_Section):
     """Seed of every random choice in the synthetic build."""
 
 
+class IngestParams(_Section):
+    on_error: Literal["skip", "fail"] = "skip"
+    """skip: record a bad item in rejects.parquet and go on; fail: stop with exit code 1."""
+
+
 class Params(_Section):
     """The whole of params.yaml."""
 
@@ -65,6 +74,7 @@ class Params(_Section):
     body_models: BodyModelParams
     executor: ExecutorParams = ExecutorParams()
     synth: SynthParams = SynthParams()
+    ingest: IngestParams = IngestParams()
 
     @field_validator("sources")
     @classmethod

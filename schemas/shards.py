@@ -75,4 +75,5 @@ FRAME_ARRAYS: dict[str, tuple[int, ...]] = {
     "object/rotation": (3,),
     "object/translation": (3,),
     "markers": (77, 3),
+    "time": (),  # seconds from the sequence's first frame (real gaps kept, e.g. BEHAVE)
 }

@@ -1,0 +1,28 @@
+"""Ingest adapters, one per source, reading each release exactly as it lies on disk.
+
+Independence rule: nothing here imports ``pipeline.synth`` (the fixture writers), and the
+writers import nothing from here.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from pipeline.sources.base import SourceAdapter
+
+ADAPTER_MODULES = {
+    "grab": "pipeline.sources.grab",
+    "behave": "pipeline.sources.behave",
+    "intercap": "pipeline.sources.intercap",
+    "chairs": "pipeline.sources.chairs",
+    "hodome": "pipeline.sources.hodome",
+    "omomo": "pipeline.sources.omomo",
+    "imhd": "pipeline.sources.imhd",
+}
+
+
+def get_adapter(source: str) -> SourceAdapter:
+    """The adapter of ``source`` (each module defines ``ADAPTER``)."""
+    if source not in ADAPTER_MODULES:
+        raise KeyError(f"unknown source {source!r}; known: {', '.join(ADAPTER_MODULES)}")
+    return import_module(ADAPTER_MODULES[source]).ADAPTER

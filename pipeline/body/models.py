@@ -1,0 +1,127 @@
+"""Load SMPL-H / SMPL-X body models (real or the toolkit's synthetic ones) through smplx.
+
+The user lays models out as the smplx package expects under ``body_models.root``:
+``smplx/SMPLX_{NEUTRAL,MALE,FEMALE}.npz`` (or .pkl), ``smplh/SMPLH_{MALE,FEMALE,NEUTRAL}.pkl``
+(or .npz), or the AMASS layout ``smplh/{male,female,neutral}/model.npz``. Files are read
+here without running pickled code (`pipeline.io.safe_pickle`) and handed to smplx as a
+data struct, so smplx never unpickles them itself.
+"""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.io.safe_pickle import load_npz, load_pickle
+
+FAMILIES = {"smplx": ("SMPLX", 10475, 55), "smplh": ("SMPLH", 6890, 52)}
+GENDERS = ("neutral", "male", "female")
+
+
+class BodyModelError(FileNotFoundError):
+    """A body model file that is missing, unreadable or not of the family asked for."""
+
+
+def find_model_file(root: str | os.PathLike, family: str, gender: str) -> Path:
+    """The model file for ``family`` (smplx | smplh) and ``gender`` under ``root``."""
+    if family not in FAMILIES:
+        raise BodyModelError(f"body model family {family!r}: expected one of {sorted(FAMILIES)}")
+    if gender not in GENDERS:
+        raise BodyModelError(f"body model gender {gender!r}: expected one of {GENDERS}")
+    root = Path(root)
+    prefix = FAMILIES[family][0]
+    candidates = [root / family / f"{prefix}_{gender.upper()}.{ext}" for ext in ("npz", "pkl")]
+    candidates += [root / family / gender / "model.npz", root / f"{prefix}_{gender.upper()}.npz"]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise BodyModelError(
+        f"no {family} {gender} body model under {root}: looked for "
+        f"{', '.join(str(c.relative_to(root)) for c in candidates)}. Put the model files there "
+        f"(smplx package layout) or set body_models.root in params.yaml."
+    )
+
+
+@lru_cache(maxsize=16)
+def _load_cached(path: str) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        data = load_npz(p) if p.suffix == ".npz" else load_pickle(p)
+    except Exception as exc:
+        raise BodyModelError(f"{p}: unreadable body model file ({exc})") from exc
+    if not isinstance(data, dict):
+        raise BodyModelError(f"{p}: expected a dict of model arrays, found {type(data).__name__}")
+    return {k: _to_numpy(v) for k, v in data.items()}
+
+
+def _to_numpy(value: Any) -> Any:
+    if hasattr(value, "toarray"):  # scipy.sparse (J_regressor in real .pkl files)
+        return value
+    if hasattr(value, "r"):  # chumpy stand-in (see safe_pickle)
+        return np.asarray(value.r)
+    return value
+
+
+def load_model_data(root: str | os.PathLike, family: str, gender: str) -> dict[str, Any]:
+    """The model's arrays, checked to be of ``family`` (vertex and joint counts)."""
+    path = find_model_file(root, family, gender)
+    data = _load_cached(str(path))
+    _, n_verts, n_joints = FAMILIES[family]
+    v = np.asarray(data.get("v_template", np.zeros((0, 3))))
+    if v.shape != (n_verts, 3):
+        other = [f for f, (_, nv, _) in FAMILIES.items() if v.shape == (nv, 3)]
+        hint = f" (that is a {other[0]} model)" if other else ""
+        raise BodyModelError(
+            f"{path}: v_template has shape {v.shape}, expected ({n_verts}, 3) for {family}{hint}"
+        )
+    kintree = np.asarray(data.get("kintree_table", np.zeros((2, 0))))
+    if kintree.shape[-1] != n_joints:
+        raise BodyModelError(f"{path}: kintree_table has {kintree.shape[-1]} joints, expected {n_joints} for {family}")
+    return data
+
+
+def hand_pca(root: str | os.PathLike, family: str, gender: str) -> tuple[np.ndarray, ...]:
+    """(components_left (45,45), mean_left (45,), components_right, mean_right) of a model."""
+    data = load_model_data(root, family, gender)
+    path = find_model_file(root, family, gender)
+    out = []
+    for side in ("l", "r"):
+        comps = np.asarray(data.get(f"hands_components{side}"), dtype=np.float64)
+        mean = np.asarray(data.get(f"hands_mean{side}"), dtype=np.float64)
+        if comps.shape != (45, 45) or mean.shape != (45,):
+            raise BodyModelError(f"{path}: hands_components{side}/hands_mean{side} have shapes "
+                                 f"{comps.shape}/{mean.shape}, expected (45, 45)/(45,)")
+        out += [comps, mean]
+    return tuple(out)
+
+
+def body_layer(
+    root: str | os.PathLike,
+    family: str,
+    gender: str,
+    num_betas: int = 16,
+    v_template: np.ndarray | None = None,
+    batch_size: int = 1,
+    dtype: Any = None,
+):
+    """An smplx layer (full 45-dim hands, flat hand mean) built from the model file."""
+    import smplx
+    import torch
+    from smplx.utils import Struct
+
+    path = find_model_file(root, family, gender)
+    data = load_model_data(root, family, gender)
+    kwargs: dict[str, Any] = dict(
+        model_type=family, gender=gender, num_betas=num_betas, use_pca=False,
+        flat_hand_mean=True, batch_size=batch_size, data_struct=Struct(**data),
+        dtype=dtype or torch.float32,
+    )
+    if family == "smplx":
+        kwargs["num_expression_coeffs"] = 10
+    if v_template is not None:
+        kwargs["v_template"] = torch.as_tensor(v_template, dtype=kwargs["dtype"])
+    return smplx.create(str(path), **kwargs)

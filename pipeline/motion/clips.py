@@ -1,0 +1,28 @@
+"""Cut a sequence into clips: at user segment annotations, or evenly.
+
+Without annotations a sequence of n frames becomes k equal clips with k the smallest count
+that keeps every clip at most ``max_frames`` and the average near ``target_frames``.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def even_cuts(n_frames: int, max_frames: int = 400, target_frames: int = 300) -> list[tuple[int, int]]:
+    """[(start, stop)] covering [0, n_frames) with clips <= ``max_frames``, near ``target_frames``."""
+    if n_frames <= 0:
+        return []
+    k = max(math.ceil(n_frames / max_frames), round(n_frames / target_frames), 1)
+    bounds = [round(i * n_frames / k) for i in range(k + 1)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+
+
+def segment_cuts(segments: list[tuple[int, int]], n_frames: int) -> list[tuple[int, int]]:
+    """Annotated [(start, stop)] frame ranges clipped to the sequence, empty ones dropped."""
+    out = []
+    for start, stop in segments:
+        a, b = max(0, int(start)), min(n_frames, int(stop))
+        if b > a:
+            out.append((a, b))
+    return out

@@ -1,0 +1,64 @@
+"""The ingest step shared by all sources: read one item, turn sequences into contract rows."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.body.models import hand_pca
+from pipeline.sources import get_adapter
+from pipeline.sources.base import BODY_OBJECT_ARRAYS, NativeSequence, SourceError, check_frames, pad_betas
+
+
+@dataclass(frozen=True)
+class ReadTask:
+    """One input item to read (picklable, so a worker process can run it)."""
+
+    source: str
+    root: str
+    item: str
+    body_models_root: str
+
+
+def read_item(task: ReadTask) -> list[NativeSequence]:
+    adapter = get_adapter(task.source)
+    hands = partial(hand_pca, task.body_models_root)
+    seqs = adapter.read(Path(task.root), task.item, hands)
+    for seq in seqs:
+        check_sequence(seq)
+    return seqs
+
+
+def check_sequence(seq: NativeSequence) -> None:
+    """The checks every adapter's output must pass, whatever the source."""
+    check_frames(seq.file, "n_frames", seq.n_frames)
+    for name in BODY_OBJECT_ARRAYS:
+        if name not in seq.frames:
+            raise SourceError(seq.file, name, "present in the adapter output", "missing")
+        value = seq.frames[name]
+        if value.shape[0] != seq.n_frames:
+            raise SourceError(seq.file, name, f"{seq.n_frames} frames", value.shape[0])
+        if not np.all(np.isfinite(value)):
+            raise SourceError(seq.file, name, "finite values", "NaN/Inf")
+    if seq.frame_times is not None and np.any(np.diff(seq.frame_times) <= 0):
+        raise SourceError(seq.file, "frame_times", "strictly increasing times")
+
+
+def to_contract(source: str, seq: NativeSequence, item: str) -> tuple[dict[str, Any], dict, dict]:
+    """(index row, frame arrays, statics) of one sequence for the `StageWriter`."""
+    n = seq.n_frames
+    times = seq.frame_times if seq.frame_times is not None else np.arange(n) / seq.fps
+    row = dict(
+        seq_id=f"{source}/{seq.name}", source=source, subject=seq.subject, object=seq.object,
+        gender=seq.gender, body_model=seq.body_model, fps=float(seq.fps), n_frames=n,
+        num_betas=int(seq.betas.shape[-1]), item=item, file=seq.file, text=list(seq.text),
+        origin="mocap",
+    )
+    frames = {k: np.asarray(seq.frames[k], dtype=np.float32) for k in BODY_OBJECT_ARRAYS}
+    frames["time"] = np.asarray(times - times[0], dtype=np.float32)
+    statics = {"betas": pad_betas(np.asarray(seq.betas, dtype=np.float64)).astype(np.float32)}
+    return row, frames, statics
