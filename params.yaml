@@ -6,6 +6,7 @@ seed: 0
 task: t2i                 # t2i | a2i | o2h | h2o | p2f | imitation
 data_dir: data
 synthetic: true
+on_error: skip            # skip: bad items go to rejects.parquet and the stage goes on; fail: exit 1
 
 # Enabled sources (remove an entry to disable it) and where each release lies.
 sources:
@@ -30,5 +31,14 @@ synth:
   scale: 1                # clips per source multiplier (1 = CI fixture)
   seed: 0
 
-ingest:
-  on_error: skip          # skip: bad items go to rejects.parquet; fail: stop with exit code 1
+resample:
+  fps: 30
+  max_gap: 0.5            # s: shorter gaps in frame times are interpolated, longer ones split
+  min_frames: 15          # shorter pieces go to rejects.parquet
+
+align:
+  tilt_correction: [behave, intercap, chairs]   # camera-frame sources levelled by the ground normal
+  ground_frames: 30       # first frames whose lowest vertex defines y = 0 (0 = all)
+  clip_max_frames: 400
+  clip_target_frames: 300
+  min_clip_frames: 15

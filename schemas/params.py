@@ -53,9 +53,34 @@ class SynthParams(_Section):
     """Seed of every random choice in the synthetic build."""
 
 
-class IngestParams(_Section):
-    on_error: Literal["skip", "fail"] = "skip"
-    """skip: record a bad item in rejects.parquet and go on; fail: stop with exit code 1."""
+class ResampleParams(_Section):
+    fps: float = Field(30.0, gt=0, le=1000)
+    """Target frame rate of every sequence."""
+    max_gap: float = Field(0.5, ge=0, le=60)
+    """Seconds: gaps in frame times up to this are interpolated across, longer ones split."""
+    min_frames: int = Field(15, ge=2)
+    """Pieces shorter than this after splitting are rejected (recorded in rejects.parquet)."""
+
+
+class AlignParams(_Section):
+    tilt_correction: list[str] = ["behave", "intercap", "chairs"]
+    """Sources in a camera frame whose ground plane is levelled from the data (ground normal)."""
+    ground_frames: int = Field(30, ge=0)
+    """Frames at the start whose lowest body/object vertex defines y = 0 (0 = all frames)."""
+    clip_max_frames: int = Field(400, ge=2)
+    """No clip is longer than this (frames at the target fps)."""
+    clip_target_frames: int = Field(300, ge=2)
+    """Average clip length to aim for when cutting without annotations."""
+    min_clip_frames: int = Field(15, ge=2)
+    """Clips shorter than this are rejected."""
+
+    @field_validator("tilt_correction")
+    @classmethod
+    def _sources(cls, value: list[str]) -> list[str]:
+        for name in value:
+            if name not in SOURCE_NAMES:
+                raise ValueError(f"unknown source {name!r}; allowed: {', '.join(SOURCE_NAMES)}")
+        return value
 
 
 class Params(_Section):
@@ -67,6 +92,8 @@ class Params(_Section):
     """Benchmark task: `dvc exp run -S task=h2o`."""
     data_dir: Path = Path("data")
     """Where stages write data/<stage>/<source>/."""
+    on_error: Literal["skip", "fail"] = "skip"
+    """Any stage: skip records a bad item in rejects.parquet and goes on; fail stops with exit 1."""
     synthetic: bool = True
     """True for the built-in fixture build; set false when the roots point at real downloads."""
     sources: dict[str, SourceParams]
@@ -74,7 +101,8 @@ class Params(_Section):
     body_models: BodyModelParams
     executor: ExecutorParams = ExecutorParams()
     synth: SynthParams = SynthParams()
-    ingest: IngestParams = IngestParams()
+    resample: ResampleParams = ResampleParams()
+    align: AlignParams = AlignParams()
 
     @field_validator("sources")
     @classmethod

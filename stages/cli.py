@@ -11,8 +11,11 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from stages.align import align
 from stages.common import PARAMS_OPTION, params_or_exit
+from stages.ingest import ingest
 from stages.inspect_cmd import inspect
+from stages.resample import resample
 
 app = typer.Typer(
     name="interact",
@@ -46,6 +49,9 @@ def params_show(params: Path = PARAMS_OPTION) -> None:
 
 
 app.command("inspect")(inspect)
+app.command("ingest", rich_help_panel="Data stages")(ingest)
+app.command("resample", rich_help_panel="Data stages")(resample)
+app.command("align", rich_help_panel="Data stages")(align)
 
 
 if __name__ == "__main__":

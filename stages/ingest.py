@@ -46,14 +46,14 @@ def ingest(
             item = outcome.item.item
             if not outcome.ok:
                 err = outcome.error
-                if params.ingest.on_error == "fail" or not isinstance(err, (SourceError, OSError, ValueError)):
+                if params.on_error == "fail" or not isinstance(err, (SourceError, OSError, ValueError)):
                     raise typer.Exit(_stop(err, outcome))
                 writer.reject(item, str(err), file=getattr(err, "path", ""), field=getattr(err, "field", ""))
                 continue
             for seq in outcome.value:
                 if seq.object not in objects:
                     err = SourceError(seq.file, "object", f"one of the release's objects {sorted(objects)}", seq.object)
-                    if params.ingest.on_error == "fail":
+                    if params.on_error == "fail":
                         raise typer.Exit(_stop(err, outcome))
                     writer.reject(item, str(err), file=seq.file, field="object")
                     continue

@@ -1,0 +1,107 @@
+"""The loop every per-sequence stage runs: read each input sequence, transform it in a
+worker, write what comes back (or reject it) in input order.
+
+A worker gets a picklable `SequenceTask` and returns a `SequenceResult`: zero or more
+output sequences (a sequence may be split into clips) and rejects for parts it dropped.
+The stage process alone writes the output (one writer per shard).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.exec.executors import Executor
+from pipeline.store import StageReader, StageWriter
+
+FRAME_COLUMNS = ("frame_start", "frame_stop")
+
+
+@dataclass(frozen=True)
+class SequenceTask:
+    in_dir: str
+    seq_id: str
+    config: Any = None  # the stage's own settings (a pydantic model or a dict)
+
+
+@dataclass
+class SequenceResult:
+    outputs: list[tuple[dict, dict[str, np.ndarray], dict[str, np.ndarray]]] = field(default_factory=list)
+    rejects: list[tuple[str, str]] = field(default_factory=list)  # (item, reason)
+
+
+@lru_cache(maxsize=4)
+def open_reader(in_dir: str) -> StageReader:
+    """One reader per input folder per process (workers reuse it across tasks)."""
+    return StageReader(in_dir)
+
+
+def load_sequence(task: SequenceTask) -> tuple[dict, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """(row without frame columns, frame arrays, per-sequence statics) of the task's sequence."""
+    reader = open_reader(task.in_dir)
+    row = {k: v for k, v in reader.row(task.seq_id).items() if k not in FRAME_COLUMNS}
+    statics_group = reader.statics()
+    seq_ids = statics_group.attrs.get("seq_ids", [])
+    statics = {}
+    if task.seq_id in seq_ids:
+        i = seq_ids.index(task.seq_id)
+        statics = {name: np.asarray(arr[i]) for name, arr in statics_group.arrays()}
+    return row, reader.frames(task.seq_id), statics
+
+
+class StageFailed(RuntimeError):
+    """A sequence failed and the stage was asked to stop (on_error: fail)."""
+
+
+def run_sequence_stage(
+    *,
+    stage: str,
+    source: str,
+    in_dir: str | os.PathLike,
+    out_dir: str | os.PathLike,
+    worker: Callable[[SequenceTask], SequenceResult],
+    executor: Executor,
+    config: Any = None,
+    on_error: str = "skip",
+    objects: dict[str, dict[str, np.ndarray]] | None = None,
+) -> StageWriter:
+    """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
+
+    Objects and non-sequence statics (e.g. v_template/<subject>) are carried over unless
+    ``objects`` replaces them. Returns the (closed) writer, whose counts reconcile:
+    every input sequence is in the output (possibly as several clips) or in rejects.
+    """
+    reader = StageReader(in_dir)
+    tasks = [SequenceTask(str(Path(in_dir).resolve()), sid, config) for sid in reader.seq_ids]
+    carried = reader.objects() if objects is None else objects
+    statics = reader.statics()
+    per_seq = set(dict(statics.arrays())) if statics.attrs.get("seq_ids") else set()
+    shared = {f"{g}/{k}": np.asarray(a[...]) for g, sub in statics.groups() for k, a in sub.arrays()}
+    shared.update({k: np.asarray(a[...]) for k, a in statics.arrays() if k not in per_seq})
+    with StageWriter(out_dir, stage, source, synthetic=reader.synthetic) as writer:
+        writer.n_input = len(tasks)
+        for outcome in executor.map(worker, tasks, f"{stage} {source}"):
+            sid = outcome.item.seq_id
+            if not outcome.ok:
+                if on_error == "fail":
+                    raise StageFailed(f"{stage} {source}: {sid}: {outcome.error}\n{outcome.traceback}")
+                writer.reject(sid, f"{type(outcome.error).__name__}: {outcome.error}")
+                continue
+            result: SequenceResult = outcome.value
+            for row, frames, seq_statics in result.outputs:
+                writer.add_sequence(row, frames, seq_statics)
+            for item, reason in result.rejects:
+                writer.reject(item, reason)
+            if not result.outputs and not result.rejects:
+                writer.reject(sid, "the stage produced nothing for this sequence")
+        for name, arrays in sorted(carried.items()):
+            writer.add_object(name, arrays)
+        for key, value in sorted(shared.items()):
+            writer.add_static(key, value)
+    return writer
