@@ -1,0 +1,55 @@
+# The InterAct build DAG (design.md). Every stage is an `interact` subcommand and lists
+# exactly the params it reads. `foreach` runs a stage per enabled source (params: sources).
+stages:
+  ingest:
+    foreach: ${sources}
+    do:
+      cmd: interact ingest --source ${key}
+      deps:
+        - ${item.root}
+        - pipeline/sources/${key}.py
+        - pipeline/sources/base.py
+        - pipeline/sources/ingest.py
+        - stages/ingest.py
+      params:
+        - sources.${key}
+        - body_models.root
+        - on_error
+        - synthetic
+        - executor
+      outs:
+        - data/ingest/${key}
+
+  resample:
+    foreach: ${sources}
+    do:
+      cmd: interact resample --source ${key}
+      deps:
+        - data/ingest/${key}
+        - pipeline/motion/resample.py
+        - stages/resample.py
+      params:
+        - resample
+        - on_error
+        - executor
+      outs:
+        - data/resample/${key}
+
+  align:
+    foreach: ${sources}
+    do:
+      cmd: interact align --source ${key}
+      deps:
+        - data/resample/${key}
+        - ${body_models.root}
+        - pipeline/motion/align.py
+        - pipeline/motion/ground.py
+        - pipeline/motion/clips.py
+        - stages/align.py
+      params:
+        - align
+        - body_models.root
+        - on_error
+        - executor
+      outs:
+        - data/align/${key}
