@@ -10,10 +10,12 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from pipeline.geometry.rotations import axis_angle_to_matrix
+from pipeline.geometry.rotations import axis_angle_to_matrix, axis_rotation
 
 
-def transform_points(rotation: torch.Tensor, translation: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+def transform_points(
+    rotation: torch.Tensor, translation: torch.Tensor, points: torch.Tensor
+) -> torch.Tensor:
     """Apply ``p -> R @ p + t``: R (...,3,3), t (...,3), points (...,N,3) -> (...,N,3)."""
     return points @ rotation.transpose(-1, -2) + translation[..., None, :]
 
@@ -30,7 +32,9 @@ def compose_transforms(
     return rotation, translation
 
 
-def invert_transform(rotation: torch.Tensor, translation: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+def invert_transform(
+    rotation: torch.Tensor, translation: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Inverse of ``p -> R p + t``: (R^T (...,3,3), -R^T t (...,3))."""
     rotation_t = rotation.transpose(-1, -2)
     return rotation_t, -(rotation_t @ translation[..., None])[..., 0]
@@ -51,9 +55,7 @@ def from_homogeneous(matrix: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 
 def rotation_about_y(angle: torch.Tensor) -> torch.Tensor:
     """Rotation by ``angle`` (...,) rad about +y (right-handed) -> (...,3,3)."""
-    c, s = torch.cos(angle), torch.sin(angle)
-    one, zero = torch.ones_like(angle), torch.zeros_like(angle)
-    return torch.stack([c, zero, s, zero, one, zero, -s, zero, c], dim=-1).reshape(*angle.shape, 3, 3)
+    return axis_rotation("y", angle)
 
 
 def rotate_about_y(points: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
@@ -80,7 +82,9 @@ def rotation_between_vectors(source: torch.Tensor, target: torch.Tensor) -> torc
     helper = basis[a.abs().argmin(-1)]
     fallback = F.normalize(torch.linalg.cross(a, helper, dim=-1), dim=-1)
     degenerate = (sin < 1e-7)[..., None]
-    unit_axis = torch.where(degenerate, fallback, axis / torch.where(degenerate, 1.0, sin[..., None]))
+    unit_axis = torch.where(
+        degenerate, fallback, axis / torch.where(degenerate, 1.0, sin[..., None])
+    )
     # parallel: angle is 0 and the fallback axis does not matter
     return axis_angle_to_matrix(unit_axis * angle[..., None])
 
@@ -90,7 +94,9 @@ def heading_of_vector(forward: torch.Tensor) -> torch.Tensor:
     return torch.atan2(forward[..., 0], forward[..., 2])
 
 
-def heading_of_matrix(rotation: torch.Tensor, forward: tuple[float, float, float] = (0.0, 0.0, 1.0)) -> torch.Tensor:
+def heading_of_matrix(
+    rotation: torch.Tensor, forward: tuple[float, float, float] = (0.0, 0.0, 1.0)
+) -> torch.Tensor:
     """Heading (...,) of a rotation (...,3,3): that of ``R @ forward``.
 
     ``forward`` is the local facing direction; +z for SMPL bodies in their rest frame.
@@ -99,8 +105,10 @@ def heading_of_matrix(rotation: torch.Tensor, forward: tuple[float, float, float
     return heading_of_vector(rotation @ local)
 
 
-def canonical_transform(position: torch.Tensor, heading: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """The rigid transform putting ``position`` (...,3) at the x-z origin and ``heading`` (...,) to +z.
+def canonical_transform(
+    position: torch.Tensor, heading: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Rigid transform putting ``position`` (...,3) at the x-z origin, ``heading`` (...,) to +z.
 
     Returns (R (...,3,3), t (...,3)): a yaw about +y by ``-heading`` and a translation; the
     y coordinate (height above the ground) is kept. Applying it to a clip's first-frame

@@ -26,9 +26,8 @@ def _skew(v: torch.Tensor) -> torch.Tensor:
     """Cross-product matrix: (...,3) -> (...,3,3) with ``skew(v) @ u == cross(v, u)``."""
     x, y, z = v.unbind(-1)
     zero = torch.zeros_like(x)
-    return torch.stack(
-        [zero, -z, y, z, zero, -x, -y, x, zero], dim=-1
-    ).reshape(*v.shape[:-1], 3, 3)
+    rows = [zero, -z, y, z, zero, -x, -y, x, zero]
+    return torch.stack(rows, dim=-1).reshape(*v.shape[:-1], 3, 3)
 
 
 def _norm(v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -61,6 +60,7 @@ def quaternion_to_matrix(quaternion: torch.Tensor) -> torch.Tensor:
     """Quaternion (...,4) wxyz -> rotation matrix (...,3,3); the input need not be unit."""
     w, x, y, z = quaternion.unbind(-1)
     two_s = 2.0 / (quaternion * quaternion).sum(-1)
+    # fmt: off
     m = torch.stack(
         [
             1 - two_s * (y * y + z * z), two_s * (x * y - z * w), two_s * (x * z + y * w),
@@ -69,6 +69,7 @@ def quaternion_to_matrix(quaternion: torch.Tensor) -> torch.Tensor:
         ],
         dim=-1,
     )
+    # fmt: on
     return m.reshape(*quaternion.shape[:-1], 3, 3)
 
 
@@ -189,16 +190,18 @@ def rotation_6d_to_matrix(rotation_6d: torch.Tensor) -> torch.Tensor:
     return torch.stack([b1, b2, b3], dim=-2)
 
 
-def _elementary_rotation(axis: str, angle: torch.Tensor) -> torch.Tensor:
-    """Rotation about the fixed x, y or z axis by ``angle`` (...,) -> (...,3,3)."""
+def axis_rotation(axis: str, angle: torch.Tensor) -> torch.Tensor:
+    """Rotation by ``angle`` (...,) rad about the x, y or z axis (right-handed) -> (...,3,3)."""
     c, s = torch.cos(angle), torch.sin(angle)
     one, zero = torch.ones_like(angle), torch.zeros_like(angle)
     if axis == "x":
         rows = [one, zero, zero, zero, c, -s, zero, s, c]
     elif axis == "y":
         rows = [c, zero, s, zero, one, zero, -s, zero, c]
-    else:
+    elif axis == "z":
         rows = [c, -s, zero, s, c, zero, zero, zero, one]
+    else:
+        raise ValueError(f"axis_rotation: axis must be 'x', 'y' or 'z', got {axis!r}")
     return torch.stack(rows, dim=-1).reshape(*angle.shape, 3, 3)
 
 
@@ -225,8 +228,10 @@ def euler_to_matrix(
             f"euler_to_matrix: convention must be 'extrinsic' or 'intrinsic' (got {convention!r})"
         )
     if angles.shape[-1] != 3:
-        raise ValueError(f"euler_to_matrix: angles must have shape (...,3), got {tuple(angles.shape)}")
-    r1, r2, r3 = (_elementary_rotation(axis, angles[..., i]) for i, axis in enumerate(order))
+        raise ValueError(
+            f"euler_to_matrix: angles must have shape (...,3), got {tuple(angles.shape)}"
+        )
+    r1, r2, r3 = (axis_rotation(axis, angles[..., i]) for i, axis in enumerate(order))
     return r3 @ r2 @ r1 if convention == "extrinsic" else r1 @ r2 @ r3
 
 
@@ -239,7 +244,11 @@ def relative_rotation_angle(matrix_a: torch.Tensor, matrix_b: torch.Tensor) -> t
     rel = matrix_a.transpose(-1, -2) @ matrix_b
     cos = 0.5 * (rel[..., 0, 0] + rel[..., 1, 1] + rel[..., 2, 2] - 1.0)
     skew = torch.stack(
-        [rel[..., 2, 1] - rel[..., 1, 2], rel[..., 0, 2] - rel[..., 2, 0], rel[..., 1, 0] - rel[..., 0, 1]],
+        [
+            rel[..., 2, 1] - rel[..., 1, 2],
+            rel[..., 0, 2] - rel[..., 2, 0],
+            rel[..., 1, 0] - rel[..., 0, 1],
+        ],
         dim=-1,
     )
     sin = torch.linalg.vector_norm(skew, dim=-1)
@@ -278,7 +287,8 @@ def _bracket(t_src: torch.Tensor, t_dst: torch.Tensor) -> tuple[torch.Tensor, to
     t_dst = torch.as_tensor(t_dst, dtype=torch.float64, device=t_src.device)
     if t_src.ndim != 1 or t_dst.ndim != 1:
         raise ValueError(
-            f"resample: t_src and t_dst must be 1-D, got {tuple(t_src.shape)} and {tuple(t_dst.shape)}"
+            "resample: t_src and t_dst must be 1-D, "
+            f"got {tuple(t_src.shape)} and {tuple(t_dst.shape)}"
         )
     if t_src.shape[0] < 2:
         raise ValueError(f"resample: need at least 2 source samples, got {t_src.shape[0]}")
@@ -300,8 +310,10 @@ def resample_linear(values: torch.Tensor, t_src: torch.Tensor, t_dst: torch.Tens
     return values[left] * (1.0 - fraction) + values[left + 1] * fraction
 
 
-def resample_rotations(axis_angle: torch.Tensor, t_src: torch.Tensor, t_dst: torch.Tensor) -> torch.Tensor:
-    """Spherical interpolation in time: axis-angle (T,...,3) at t_src (T,) -> (S,...,3) at t_dst (S,).
+def resample_rotations(
+    axis_angle: torch.Tensor, t_src: torch.Tensor, t_dst: torch.Tensor
+) -> torch.Tensor:
+    """Spherical interpolation in time: axis-angle (T,...,3) at t_src (T,) -> (S,...,3) at t_dst.
 
     Each output is the slerp (shortest path) between the two bracketing source rotations;
     times beyond the ends hold the end rotation.
@@ -312,7 +324,9 @@ def resample_rotations(axis_angle: torch.Tensor, t_src: torch.Tensor, t_dst: tor
     return quaternion_to_axis_angle(slerp(quaternion[left], quaternion[left + 1], fraction))
 
 
-def resample_times(n_frames: int, fps_src: float, fps_dst: float) -> tuple[torch.Tensor, torch.Tensor]:
+def resample_times(
+    n_frames: int, fps_src: float, fps_dst: float
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Sample times (s, float64) of a clip: (T,) at ``fps_src`` and (S,) at ``fps_dst``.
 
     Both start at 0; the target grid covers the source span [0, (T-1)/fps_src] without

@@ -20,6 +20,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from pipeline.geometry.nearest import triangle_areas
+
 DEFAULT_SPACING = 0.01  # m: 1 cm nodes keep the mean error near the surface well under 2 mm
 DEFAULT_PADDING = 0.05  # m beyond the mesh bounds on every side
 DEFAULT_MAX_CELLS = 256**3
@@ -38,15 +40,22 @@ def _check_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
             f"mesh {name!r}: face indices must lie in [0, {vertices.shape[0] - 1}], "
             f"got [{faces.min()}, {faces.max()}]"
         )
-    corners = vertices[faces]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    area = triangle_areas(torch.from_numpy(vertices), torch.from_numpy(faces))
     if not area.sum() > 0:
         raise ValueError(f"mesh {name!r}: all faces are degenerate (total area 0)")
 
 
-def is_watertight(faces: np.ndarray) -> bool:
-    """Whether every undirected edge of faces (F,3) is shared by exactly two faces."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+def is_watertight(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether every edge of the mesh (V,3), (F,3) is shared by exactly two faces.
+
+    Vertices at the same position count as one, so meshes split at texture seams (as
+    OBJ/PLY loaders leave them) are judged by their geometry.
+    """
+    _, merged = np.unique(np.asarray(vertices), axis=0, return_inverse=True)
+    welded = merged.reshape(-1)[np.asarray(faces)]
+    edges = np.sort(
+        np.concatenate([welded[:, [0, 1]], welded[:, [1, 2]], welded[:, [2, 0]]]), axis=1
+    )
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return bool((counts == 2).all())
 
@@ -81,7 +90,8 @@ class SDFGrid:
             raise ValueError(f"SDFGrid: spacing must be positive, got {self.spacing}")
         if np.ndim(self.values) != 3 or min(np.shape(self.values)) < 2:
             raise ValueError(
-                f"SDFGrid: values must be (D,H,W) with at least 2 nodes per axis, got {np.shape(self.values)}"
+                "SDFGrid: values must be (D,H,W) with at least 2 nodes per axis, "
+                f"got {np.shape(self.values)}"
             )
 
     @classmethod
@@ -104,7 +114,7 @@ class SDFGrid:
         vertices = np.asarray(vertices, dtype=np.float64)
         faces = np.asarray(faces, dtype=np.int64)
         _check_mesh(vertices, faces, name)
-        if not is_watertight(faces):
+        if not is_watertight(vertices, faces):
             warnings.warn(
                 f"mesh {name!r} is not watertight: SDF sign from the generalized winding number, "
                 "approximate near its holes",
@@ -147,7 +157,9 @@ def sdf_lookup(
     values = torch.as_tensor(grid_values, dtype=points.dtype, device=points.device)
     origin = torch.as_tensor(origin, dtype=points.dtype, device=points.device)
     if values.ndim != 3 or min(values.shape) < 2:
-        raise ValueError(f"sdf_lookup: grid_values must be (D,H,W), >= 2 per axis, got {tuple(values.shape)}")
+        raise ValueError(
+            f"sdf_lookup: grid_values must be (D,H,W), >= 2 per axis, got {tuple(values.shape)}"
+        )
     if points.shape[-1] != 3:
         raise ValueError(f"sdf_lookup: points must be (...,3), got {tuple(points.shape)}")
     extent = spacing * (torch.tensor(values.shape, dtype=points.dtype, device=points.device) - 1.0)
