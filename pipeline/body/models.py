@@ -3,13 +3,17 @@
 The user lays models out as the smplx package expects under ``body_models.root``:
 ``smplx/SMPLX_{NEUTRAL,MALE,FEMALE}.npz`` (or .pkl), ``smplh/SMPLH_{MALE,FEMALE,NEUTRAL}.pkl``
 (or .npz), or the AMASS layout ``smplh/{male,female,neutral}/model.npz``. Files are read
-here without running pickled code (`pipeline.io.safe_pickle`) and handed to smplx as a
-data struct, so smplx never unpickles them itself.
+here without running pickled code (`pipeline.io.safe_pickle`). smplx itself unpickles
+whatever file it is given, so it only ever gets an .npz of plain arrays: the original
+when it holds nothing else, otherwise a converted copy in a cache folder.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import tempfile
+import zipfile
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -111,17 +115,59 @@ def body_layer(
     """An smplx layer (full 45-dim hands, flat hand mean) built from the model file."""
     import smplx
     import torch
-    from smplx.utils import Struct
 
-    path = find_model_file(root, family, gender)
-    data = load_model_data(root, family, gender)
+    load_model_data(root, family, gender)  # checks family, counts, readability
+    path = _plain_npz(find_model_file(root, family, gender), pad_shapedirs=family == "smplh")
     kwargs: dict[str, Any] = dict(
         model_type=family, gender=gender, num_betas=num_betas, use_pca=False,
-        flat_hand_mean=True, batch_size=batch_size, data_struct=Struct(**data),
-        dtype=dtype or torch.float32,
+        flat_hand_mean=True, batch_size=batch_size, ext="npz", dtype=dtype or torch.float32,
     )
     if family == "smplx":
         kwargs["num_expression_coeffs"] = 10
     if v_template is not None:
         kwargs["v_template"] = torch.as_tensor(v_template, dtype=kwargs["dtype"])
     return smplx.create(str(path), **kwargs)
+
+
+# smplx 0.1.28 caps any model with fewer than 300 shape directions at 10 betas, which
+# would silently drop betas 10-15 of 16-beta SMPL-H data (OMOMO, IMHD, HODome legacy).
+# Zero directions appended up to 300 lift the cap and change no vertex.
+SMPLX_SHAPE_SPACE = 300
+
+
+def _plain_npz(path: Path, pad_shapedirs: bool = False) -> Path:
+    """``path`` itself if it is an .npz of plain arrays, else a converted cached copy."""
+    needs_pad = pad_shapedirs and np.shape(_load_cached(str(path))["shapedirs"])[-1] < SMPLX_SHAPE_SPACE
+    if path.suffix == ".npz" and not needs_pad and not _has_object_arrays(path):
+        return path
+    digest = hashlib.sha256(f"{path.resolve()}:{path.stat().st_mtime_ns}:{needs_pad}".encode()).hexdigest()[:16]
+    out = Path(tempfile.gettempdir()) / "interact-body-models" / f"{path.stem}-{digest}.npz"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {}
+        for key, value in _load_cached(str(path)).items():
+            if hasattr(value, "toarray"):
+                value = value.toarray()
+            value = np.asarray(value) if not isinstance(value, dict) else None
+            if value is not None and value.dtype != object:
+                arrays[key] = value
+        if needs_pad:
+            dirs = arrays["shapedirs"]
+            pad = np.zeros((*dirs.shape[:2], SMPLX_SHAPE_SPACE - dirs.shape[2]), dtype=dirs.dtype)
+            arrays["shapedirs"] = np.concatenate([dirs, pad], axis=2)
+        tmp = out.with_suffix(f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, **arrays)
+        os.replace(tmp, out)
+    return out
+
+
+def _has_object_arrays(path: Path) -> bool:
+    with zipfile.ZipFile(path) as archive:
+        for member in archive.namelist():
+            with archive.open(member) as f:
+                version = np.lib.format.read_magic(f)
+                read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                        else np.lib.format.read_array_header_2_0)
+                if read(f)[2].hasobject:
+                    return True
+    return False
