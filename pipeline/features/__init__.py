@@ -1,0 +1,1 @@
+"""InterAct's per-frame interaction features, one implementation for stages and loaders."""

@@ -1,0 +1,1 @@
+"""Per-object assets: surface samples, BPS shape code, signed-distance grid."""
