@@ -1,6 +1,19 @@
 # The InterAct build DAG (design.md). Every stage is an `interact` subcommand and lists
 # exactly the params it reads. `foreach` runs a stage per enabled source (params: sources).
 stages:
+  synth-bodies:
+    cmd: interact synth-bodies
+    deps:
+      - pipeline/synth/bodies.py
+      - pipeline/synth/body_mesh.py
+      - pipeline/synth/body_rig.py
+      - stages/synth.py
+    params:
+      - body_models.root
+      - synth.seed
+    outs:
+      - ${body_models.root}
+
   ingest:
     foreach: ${sources}
     do:

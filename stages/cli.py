@@ -16,6 +16,7 @@ from stages.common import PARAMS_OPTION, params_or_exit
 from stages.ingest import ingest
 from stages.inspect_cmd import inspect
 from stages.resample import resample
+from stages.synth import synth_bodies
 
 app = typer.Typer(
     name="interact",
@@ -49,6 +50,7 @@ def params_show(params: Path = PARAMS_OPTION) -> None:
 
 
 app.command("inspect")(inspect)
+app.command("synth-bodies", rich_help_panel="Synthetic fixture build")(synth_bodies)
 app.command("ingest", rich_help_panel="Data stages")(ingest)
 app.command("resample", rich_help_panel="Data stages")(resample)
 app.command("align", rich_help_panel="Data stages")(align)

@@ -16,3 +16,13 @@ def real_dir() -> Path:
     if not SHARED_REAL.is_dir():
         pytest.skip("../shared/real is absent (real public samples are not shipped)")
     return SHARED_REAL
+
+
+@pytest.fixture(scope="session")
+def body_models_root(tmp_path_factory) -> Path:
+    """The toolkit's SYNTHETIC SMPL-H / SMPL-X models, written once per test session."""
+    from pipeline.synth.bodies import write_body_models
+
+    root = tmp_path_factory.mktemp("synthetic-body-models")
+    write_body_models(root)
+    return root

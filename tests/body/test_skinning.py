@@ -1,0 +1,79 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pipeline.body.marker_sets import load_marker_set
+from pipeline.body.models import body_layer
+from pipeline.body.skinning import SubsetSkinner, full_pose
+
+
+def _random_frames(n: int, seed: int, dtype=torch.float64) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "body/global_orient": torch.randn(n, 3, generator=g, dtype=dtype) * 1.0,
+        "body/body_pose": torch.randn(n, 21, 3, generator=g, dtype=dtype) * 0.4,
+        "body/left_hand_pose": torch.randn(n, 15, 3, generator=g, dtype=dtype) * 0.4,
+        "body/right_hand_pose": torch.randn(n, 15, 3, generator=g, dtype=dtype) * 0.4,
+        "body/transl": torch.randn(n, 3, generator=g, dtype=dtype),
+        "betas": torch.randn(n, 16, generator=g, dtype=dtype) * 1.5,
+    }
+
+
+def _smplx_forward(layer, fr, family):
+    n = fr["body/transl"].shape[0]
+    kw = dict(betas=fr["betas"], global_orient=fr["body/global_orient"],
+              body_pose=fr["body/body_pose"].reshape(n, -1),
+              left_hand_pose=fr["body/left_hand_pose"].reshape(n, -1),
+              right_hand_pose=fr["body/right_hand_pose"].reshape(n, -1), transl=fr["body/transl"])
+    if family == "smplx":
+        z = torch.zeros(n, 3, dtype=fr["betas"].dtype)
+        kw.update(jaw_pose=z, leye_pose=z, reye_pose=z, expression=torch.zeros(n, 10, dtype=z.dtype))
+    return layer(**kw)
+
+
+@pytest.mark.parametrize("family", ["smplx", "smplh"])
+@pytest.mark.parametrize("gender", ["neutral", "female"])
+def test_marker_skinning_agrees_with_smplx_full_pass(body_models_root, family, gender):
+    layer = body_layer(body_models_root, family, gender, num_betas=16, dtype=torch.float64)
+    assert layer.num_betas == 16  # 16-beta SMPL-H is not capped at 10
+    ids = load_marker_set(f"synthetic_{family}").ids
+    extra = np.arange(0, layer.v_template.shape[0], 997)  # any other vertex subset too
+    subset = np.concatenate([ids, extra])
+    skinner = SubsetSkinner(layer, subset)
+    fr = _random_frames(48, seed=1)
+    with torch.no_grad():
+        ref = _smplx_forward(layer, fr, family)
+        verts, joints = skinner(fr["betas"], full_pose(fr, family), fr["body/transl"])
+    err = (ref.vertices[:, subset] - verts).abs().max().item()
+    jerr = (ref.joints[:, : joints.shape[1]] - joints).abs().max().item()
+    print(f"{family}/{gender}: max vertex error {err:.2e} m, joint error {jerr:.2e} m")
+    assert err < 1e-5 and jerr < 1e-5
+
+
+def test_correctives_used_when_present(body_models_root):
+    layer = body_layer(body_models_root, "smplx", "male", num_betas=10, dtype=torch.float64)
+    g = torch.Generator().manual_seed(0)
+    layer.posedirs = torch.randn(layer.posedirs.shape, generator=g, dtype=torch.float64) * 1e-3
+    ids = load_marker_set("synthetic_smplx").ids
+    skinner = SubsetSkinner(layer, ids)
+    assert skinner.has_correctives
+    fr = _random_frames(8, seed=2)
+    fr["betas"] = fr["betas"][:, :10]
+    with torch.no_grad():
+        ref = _smplx_forward(layer, fr, "smplx")
+        verts, _ = skinner(fr["betas"], full_pose(fr, "smplx"), fr["body/transl"])
+    assert (ref.vertices[:, ids] - verts).abs().max().item() < 1e-5
+
+
+def test_differentiable_in_pose_and_shape(body_models_root):
+    layer = body_layer(body_models_root, "smplh", "male", num_betas=16)
+    skinner = SubsetSkinner(layer, load_marker_set("synthetic_smplh").ids)
+    fr = _random_frames(4, seed=3, dtype=torch.float32)
+    pose = full_pose(fr, "smplh").requires_grad_(True)
+    betas = fr["betas"].requires_grad_(True)
+    verts, _ = skinner(betas, pose, fr["body/transl"])
+    verts.square().sum().backward()
+    assert torch.isfinite(pose.grad).all() and pose.grad.abs().sum() > 0
+    assert betas.grad.abs().sum() > 0
