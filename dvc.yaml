@@ -9,10 +9,10 @@ stages:
       - pipeline/synth/body_rig.py
       - stages/synth.py
     params:
-      - body_models.root
+      - synth.bodies_dir
       - synth.seed
     outs:
-      - ${body_models.root}
+      - ${synth.bodies_dir}
 
   ingest:
     foreach: ${sources}

@@ -27,9 +27,11 @@ executor:
   address: null           # Ray cluster address when kind: ray
   progress: true
 
-synth:
+synth:                    # the SYNTHETIC fixture build (never touches your real folders)
   scale: 1                # clips per source multiplier (1 = CI fixture)
   seed: 0
+  bodies_dir: data/synth-bodies
+  sources_dir: data/synth-sources
 
 resample:
   fps: 30

@@ -51,6 +51,10 @@ class SynthParams(_Section):
     """Multiplies the number of synthetic clips per source (1 = the CI fixture)."""
     seed: int = Field(0, ge=0)
     """Seed of every random choice in the synthetic build."""
+    bodies_dir: Path = Path("data/synth-bodies")
+    """Where synth-bodies writes the SYNTHETIC body models (point body_models.root here)."""
+    sources_dir: Path = Path("data/synth-sources")
+    """Where synth-sources writes the SYNTHETIC native-format sources (one folder each)."""
 
 
 class ResampleParams(_Section):

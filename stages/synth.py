@@ -16,12 +16,12 @@ from stages.common import PARAMS_OPTION, console, params_or_exit
 
 
 def synth_bodies(
-    out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: body_models.root)."),
+    out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: synth.bodies_dir)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Write SYNTHETIC SMPL-H and SMPL-X body models (smplx layout, male/female/neutral)."""
     params = params_or_exit(params_path)
-    out = out_dir or params.body_models.root
+    out = out_dir or params.synth.bodies_dir
     with atomic_dir(out) as tmp:
         written = synth_write_bodies(tmp, params.synth.seed)
     console.print(f"synth-bodies: {len(written) - 1} SYNTHETIC body models -> {out}")

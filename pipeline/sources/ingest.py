@@ -11,7 +11,13 @@ import numpy as np
 
 from pipeline.body.models import hand_pca
 from pipeline.sources import get_adapter
-from pipeline.sources.base import BODY_OBJECT_ARRAYS, NativeSequence, SourceError, check_frames, pad_betas
+from pipeline.sources.base import (
+    BODY_OBJECT_ARRAYS,
+    NativeSequence,
+    SourceError,
+    check_frames,
+    pad_betas,
+)
 
 
 @dataclass(frozen=True)
