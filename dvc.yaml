@@ -20,6 +20,7 @@ stages:
       cmd: interact ingest --source ${key}
       deps:
         - ${item.root}
+        - ${body_models.root}
         - pipeline/sources/${key}.py
         - pipeline/sources/base.py
         - pipeline/sources/ingest.py
