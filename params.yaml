@@ -44,3 +44,15 @@ align:
   clip_max_frames: 400
   clip_target_frames: 300
   min_clip_frames: 15
+
+markers:
+  sets: {smplh: synthetic_smplh, smplx: synthetic_smplx}   # real models: {smplh: smplh, smplx: smplx}
+  object_points: 340
+  bps_basis: null         # e.g. ../shared/real/interact/bps_basis_set_1024_1.npy; null = seeded basis
+  bps_points: 1024
+  sdf_spacing: 0.01       # m
+  sdf_padding: 0.05       # m
+  foot_contact_height: 0.05
+  foot_contact_speed: 0.2
+  correspondence_poses: 256
+  cache_dir: data/cache/object-assets

@@ -87,6 +87,30 @@ class AlignParams(_Section):
         return value
 
 
+class MarkerParams(_Section):
+    sets: dict[Literal["smplh", "smplx"], str] = {"smplh": "synthetic_smplh", "smplx": "synthetic_smplx"}
+    """Marker set per body-model family: a name in pipeline/body/marker_sets/ or a .json path.
+    Use smplh / smplx (the published ids) with real body models."""
+    object_points: int = Field(340, ge=16, le=100000)
+    """Surface points per object for the eta feature."""
+    bps_basis: Path | None = None
+    """Published BPS basis (.npy, 1024 x 3), e.g. bps_basis_set_1024_1.npy; null: a seeded basis."""
+    bps_points: int = Field(1024, ge=8, le=100000)
+    """Basis size when generating one."""
+    sdf_spacing: float = Field(0.01, gt=0.0005, le=0.1)
+    """Metres between SDF grid nodes (1 cm keeps the error near the surface under 2 mm)."""
+    sdf_padding: float = Field(0.05, ge=0, le=1)
+    """Metres of grid beyond the object's bounds."""
+    foot_contact_height: float = Field(0.05, gt=0, le=0.5)
+    """A foot marker lower than this (m) and ..."""
+    foot_contact_speed: float = Field(0.2, gt=0, le=5)
+    """... slower than this (m/s) is in contact with the ground."""
+    correspondence_poses: int = Field(256, ge=1, le=100000)
+    """Random poses for the SMPL-H <-> SMPL-X marker error figure in metrics."""
+    cache_dir: Path = Path("data/cache/object-assets")
+    """Object assets are computed once per mesh and kept here (content-addressed)."""
+
+
 class Params(_Section):
     """The whole of params.yaml."""
 
@@ -107,6 +131,7 @@ class Params(_Section):
     synth: SynthParams = SynthParams()
     resample: ResampleParams = ResampleParams()
     align: AlignParams = AlignParams()
+    markers: MarkerParams = MarkerParams()
 
     @field_validator("sources")
     @classmethod

@@ -15,6 +15,7 @@ from stages.align import align
 from stages.common import PARAMS_OPTION, params_or_exit
 from stages.ingest import ingest
 from stages.inspect_cmd import inspect
+from stages.markers import app as markers_app
 from stages.resample import resample
 from stages.synth import synth_bodies
 
@@ -54,6 +55,7 @@ app.command("synth-bodies", rich_help_panel="Synthetic fixture build")(synth_bod
 app.command("ingest", rich_help_panel="Data stages")(ingest)
 app.command("resample", rich_help_panel="Data stages")(resample)
 app.command("align", rich_help_panel="Data stages")(align)
+app.add_typer(markers_app, name="markers", rich_help_panel="Data stages")
 
 
 if __name__ == "__main__":

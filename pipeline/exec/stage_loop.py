@@ -70,22 +70,28 @@ def run_sequence_stage(
     config: Any = None,
     on_error: str = "skip",
     objects: dict[str, dict[str, np.ndarray]] | None = None,
+    skip: dict[str, str] | None = None,
 ) -> StageWriter:
     """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
 
     Objects and non-sequence statics (e.g. v_template/<subject>) are carried over unless
-    ``objects`` replaces them. Returns the (closed) writer, whose counts reconcile:
+    ``objects`` replaces them. Sequences in ``skip`` (seq_id -> reason) are rejected without
+    running. Returns the (closed) writer, whose counts reconcile:
     every input sequence is in the output (possibly as several clips) or in rejects.
     """
     reader = StageReader(in_dir)
-    tasks = [SequenceTask(str(Path(in_dir).resolve()), sid, config) for sid in reader.seq_ids]
+    skip = skip or {}
+    tasks = [SequenceTask(str(Path(in_dir).resolve()), sid, config) for sid in reader.seq_ids
+             if sid not in skip]
     carried = reader.objects() if objects is None else objects
     statics = reader.statics()
     per_seq = set(dict(statics.arrays())) if statics.attrs.get("seq_ids") else set()
     shared = {f"{g}/{k}": np.asarray(a[...]) for g, sub in statics.groups() for k, a in sub.arrays()}
     shared.update({k: np.asarray(a[...]) for k, a in statics.arrays() if k not in per_seq})
     with StageWriter(out_dir, stage, source, synthetic=reader.synthetic) as writer:
-        writer.n_input = len(tasks)
+        writer.n_input = len(tasks) + len(skip)
+        for sid, reason in sorted(skip.items()):
+            writer.reject(sid, reason)
         for outcome in executor.map(worker, tasks, f"{stage} {source}"):
             sid = outcome.item.seq_id
             if not outcome.ok:

@@ -108,6 +108,14 @@ class StageWriter:
             self._finish()
         return self._ctx.__exit__(exc_type, exc, tb)
 
+    @property
+    def n_sequences(self) -> int:
+        return len(self._rows)
+
+    @property
+    def n_rejected(self) -> int:
+        return len(self._rejects)
+
     # -- adding data -------------------------------------------------------------------
     def add_sequence(
         self,

@@ -30,10 +30,15 @@ class MarkerSet:
 
 
 def load_marker_set(name: str) -> MarkerSet:
-    """Read ``<name>.json`` from this folder and check its fields."""
-    if name not in MARKER_SET_NAMES:
-        raise ValueError(f"marker set {name!r}: expected one of {MARKER_SET_NAMES}")
-    path = MARKER_SET_DIR / f"{name}.json"
+    """Read ``<name>.json`` from this folder (or a marker-set .json path) and check its fields."""
+    if name.endswith(".json"):
+        path = Path(name)
+        if not path.is_file():
+            raise ValueError(f"marker set file {path} does not exist")
+    elif name not in MARKER_SET_NAMES:
+        raise ValueError(f"marker set {name!r}: expected one of {MARKER_SET_NAMES} or a .json path")
+    else:
+        path = MARKER_SET_DIR / f"{name}.json"
     doc = json.loads(path.read_text())
     for key in ("family", "description", "ids", "names", "roles"):
         if key not in doc:

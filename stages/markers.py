@@ -1,0 +1,208 @@
+"""Stage ``markers@<source>``: 77 markers, joints and interaction features for every clip,
+plus object assets (surface points, BPS, SDF grid); ``interact markers correspond``."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+import typer
+
+from pipeline.body.correspond import correspond, correspondence_error, load_correspondence
+from pipeline.body.marker_sets import load_marker_set
+from pipeline.body.models import BodyModelError, body_layer
+from pipeline.body.skinning import SubsetSkinner, full_pose
+from pipeline.exec.stage_loop import (
+    SequenceResult,
+    SequenceTask,
+    StageFailed,
+    load_sequence,
+    open_reader,
+    run_sequence_stage,
+)
+from pipeline.features.interaction import FeatureConfig, interaction_features
+from pipeline.geometry.bps import bps_basis, load_bps_basis
+from pipeline.motion.canonical import canonical_frame
+from pipeline.motion.world import transform_sequence
+from pipeline.objects.assets import AssetConfig, object_assets
+from pipeline.store import StageReader
+from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+
+# the 52 joints both families share: 22 body + 2 x 15 hand (SMPL-X's jaw and eyes dropped)
+SHARED_JOINTS = {"smplh": list(range(52)), "smplx": list(range(22)) + list(range(25, 55))}
+
+app = typer.Typer(
+    help="Stage markers@<source> (`interact markers --source S`) and marker tools (`interact markers correspond`).",
+)
+
+
+@lru_cache(maxsize=8)
+def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
+             subject_key: str | None, in_dir: str) -> SubsetSkinner:
+    v_template = None
+    if subject_key is not None:
+        v_template = np.asarray(open_reader(in_dir).statics()[subject_key][...])
+    layer = body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
+    return SubsetSkinner(layer, load_marker_set(marker_set).ids)
+
+
+def markers_worker(task: SequenceTask) -> SequenceResult:
+    cfg = task.config
+    row, frames, statics = load_sequence(task)
+    family = row["body_model"]
+    key = f"v_template/{row['subject']}"
+    has_template = key in cfg["template_keys"]
+    num_betas = 10 if has_template else int(row.get("num_betas") or 16)
+    skinner = _skinner(cfg["body_models_root"], family, row["gender"], num_betas,
+                       cfg["sets"][family], key if has_template else None, task.in_dir)
+    t = {k: torch.as_tensor(np.asarray(v)) for k, v in frames.items()}
+    with torch.no_grad():
+        markers, joints = skinner(torch.as_tensor(statics["betas"][:num_betas]), full_pose(t, family),
+                                  t["body/transl"])
+    markers, joints = markers.numpy(), joints[:, SHARED_JOINTS[family]].numpy()
+    R, tr = canonical_frame(frames["body/global_orient"][0], joints[0, 0])
+    canon = transform_sequence(frames, R, tr, np.zeros(3))  # object pose only is used from here
+    feats = interaction_features(
+        torch.as_tensor(markers @ R.T + tr), torch.as_tensor(canon["object/rotation"]),
+        torch.as_tensor(canon["object/translation"]),
+        torch.as_tensor(cfg["sample_points"][row["object"]]), FeatureConfig(**cfg["features"]),
+    )
+    out = dict(frames)
+    out["markers"] = markers
+    out["joints"] = joints
+    out.update({f"features/{k}": v.numpy().astype(np.float32) for k, v in feats.items()})
+    seq_statics = {**statics, "canonical_rotation": R, "canonical_translation": tr}
+    return SequenceResult(outputs=[(row, out, seq_statics)])
+
+
+def _basis(params) -> np.ndarray:
+    m = params.markers
+    if m.bps_basis is not None:
+        return load_bps_basis(m.bps_basis, n=None).double().numpy()
+    return bps_basis(m.bps_points, seed=params.seed).double().numpy()
+
+
+def _correspondence_metric(params) -> dict:
+    root, m = params.body_models.root, params.markers
+    try:
+        h = body_layer(root, "smplh", "neutral", num_betas=16, dtype=torch.float64)
+        x = body_layer(root, "smplx", "neutral", num_betas=16, dtype=torch.float64)
+    except BodyModelError as err:
+        return {"correspondence": None, "why": str(err)}
+    mean, worst = correspondence_error(h, x, load_marker_set(m.sets["smplh"]).ids,
+                                       load_marker_set(m.sets["smplx"]).ids, m.correspondence_poses)
+    return {"correspondence_mean_m": mean, "correspondence_max_m": worst,
+            "correspondence_poses": m.correspondence_poses}
+
+
+@app.callback(invoke_without_command=True)
+def markers(
+    ctx: typer.Context,
+    source: str | None = typer.Option(None, "--source", "-s", help="Which source (runs the stage)."),
+    in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/align/<source>)."),
+    out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/markers/<source>)."),
+    metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/markers/<source>.json)."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Markers (N,77,3), joints (N,52,3) and interaction features per clip; object assets."""
+    if ctx.invoked_subcommand is not None:
+        return
+    if source is None:
+        fail("interact markers: give --source S to run the stage, or a subcommand (see --help)", 2)
+    params = params_or_exit(params_path)
+    m = params.markers
+    src = in_dir or stage_dir(params, "align", source)
+    try:
+        reader = StageReader(src)
+    except FileNotFoundError as err:
+        fail(str(err))
+    basis = _basis(params)
+    acfg = AssetConfig(n_points=m.object_points, seed=params.seed, sdf_spacing=m.sdf_spacing,
+                       sdf_padding=m.sdf_padding)
+    objects, bad_objects = {}, {}
+    for name, arrays in sorted(reader.objects().items()):
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                assets = object_assets(arrays["vertices"], arrays["faces"], basis, acfg, name, m.cache_dir)
+            for w in caught:
+                console.print(f"[yellow]warning:[/yellow] {w.message}", highlight=False)
+            objects[name] = {**arrays, **assets}
+        except ValueError as err:
+            bad_objects[name] = str(err)
+    for why in bad_objects.values():
+        console.print(f"[yellow]rejected object[/yellow] {why}", highlight=False)
+    statics = reader.statics()
+    template_keys = sorted(f"{g}/{k}" for g, sub in statics.groups() for k, _ in sub.arrays())
+    config = dict(
+        body_models_root=str(params.body_models.root), sets=dict(m.sets), template_keys=template_keys,
+        sample_points={k: v["sample_points"] for k, v in objects.items()},
+        features=dict(foot_markers=tuple(_foot_markers(m.sets)), contact_markers=tuple(_contact_markers(m.sets)),
+                      contact_height=m.foot_contact_height, contact_speed=m.foot_contact_speed,
+                      fps=params.resample.fps),
+    )
+    for family in {r for r in reader.index.column("body_model").to_pylist()}:
+        try:
+            body_layer(params.body_models.root, family, "neutral")
+        except BodyModelError as err:
+            fail(str(err))
+    out = out_dir or stage_dir(params, "markers", source)
+    try:
+        writer = run_sequence_stage(
+            stage="markers", source=source, in_dir=src, out_dir=out, worker=markers_worker,
+            executor=executor_from(params), config=config, on_error=params.on_error, objects=objects,
+            skip={sid: f"object {obj!r} rejected: {bad_objects[obj]}"
+                  for sid, obj in zip(reader.seq_ids, reader.index.column("object").to_pylist(), strict=True)
+                  if obj in bad_objects},
+        )
+    except (StageFailed, BodyModelError) as err:
+        fail(str(err))
+    report = {"source": source, "clips": writer.n_sequences, "rejected": writer.n_rejected,
+              "synthetic": params.synthetic, **_correspondence_metric(params)}
+    path = metrics or Path("metrics") / "markers" / f"{source}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    console.print(f"markers {source}: {writer.n_sequences} clips, {writer.n_rejected} rejected -> {out}")
+
+
+def _foot_markers(sets: dict[str, str]) -> list[int]:
+    roles = load_marker_set(sets["smplx"]).roles
+    return [int(i) for i in np.concatenate([roles["right_foot"], roles["left_foot"]])]
+
+
+def _contact_markers(sets: dict[str, str]) -> list[int]:
+    return [int(i) for i in load_marker_set(sets["smplx"]).roles["foot_contact"]]
+
+
+@app.command("correspond")
+def correspond_cmd(
+    body_models: Path | None = typer.Option(None, help="Folder with smplh/ and smplx/ models (default: body_models.root)."),
+    smplh_set: str = typer.Option("smplh", help="SMPL-H marker set: a name or a .json path."),
+    gender: str = typer.Option("neutral", help="Which gender's models to pair."),
+    correspondence: Path | None = typer.Option(None, help="Official SMPL-H->SMPL-X correspondence (.npz, 10475x6890)."),
+    poses: int = typer.Option(256, help="Random poses for the error figure."),
+    out: Path | None = typer.Option(None, help="Write the derived SMPL-X marker set here (.json)."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Derive SMPL-X marker ids from a SMPL-H set and report the marker-to-marker error."""
+    root = body_models or params_or_exit(params_path).body_models.root
+    try:
+        h = body_layer(root, "smplh", gender, num_betas=16, dtype=torch.float64)
+        x = body_layer(root, "smplx", gender, num_betas=16, dtype=torch.float64)
+    except BodyModelError as err:
+        fail(str(err))
+    source = load_marker_set(smplh_set)
+    matrix = load_correspondence(correspondence) if correspondence else None
+    report = correspond(h, x, source.ids, correspondence=matrix, n_poses=poses)
+    console.print(f"marker-to-marker error over {poses} poses: mean {report.mean_error * 1000:.2f} mm, "
+                  f"max {report.max_error * 1000:.2f} mm")
+    if out:
+        doc = {"family": "smplx", "description": f"derived from {smplh_set} by `interact markers correspond`",
+               "ids": report.smplx_ids.tolist(), "names": list(source.names),
+               "roles": {k: v.tolist() for k, v in source.roles.items()}}
+        out.write_text(json.dumps(doc, indent=1) + "\n")
+        console.print(f"wrote {out}")
