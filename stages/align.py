@@ -19,7 +19,6 @@ from pipeline.exec.stage_loop import (
 )
 from pipeline.motion.align import align_sequence
 from pipeline.motion.clips import even_cuts
-from pipeline.sources import get_adapter
 from stages.common import PARAMS_OPTION, executor_from, fail, params_or_exit, stage_dir
 
 
@@ -43,7 +42,7 @@ def align_worker(task: SequenceTask) -> SequenceResult:
     obj = reader.objects().get(row["object"], {}).get("vertices")
     aligned, how = align_sequence(
         frames, statics["betas"][: layer.num_betas], layer, obj,
-        np.asarray(cfg["world_to_yup"]), cfg["level_ground"], cfg["ground_frames"],
+        np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3), cfg["level_ground"], cfg["ground_frames"],
     )
     result = SequenceResult()
     for a, b in even_cuts(row["n_frames"], cfg["clip_max_frames"], cfg["clip_target_frames"]):
@@ -76,7 +75,6 @@ def align(
     cfg = params.align
     config = dict(
         body_models_root=str(params.body_models.root),
-        world_to_yup=np.asarray(get_adapter(source).world_to_yup, dtype=float).tolist(),
         level_ground=source in cfg.tilt_correction, ground_frames=cfg.ground_frames,
         clip_max_frames=cfg.clip_max_frames, clip_target_frames=cfg.clip_target_frames,
         min_clip_frames=cfg.min_clip_frames,

@@ -29,7 +29,11 @@ def ingest(
     if not Path(root).is_dir():
         fail(f"{root}: source root of {source} does not exist; set sources.{source}.root in "
              f"{params_path} to your download (or run `dvc repro synth-sources` for the fixture)")
-    adapter = get_adapter(source)
+    options = dict(params.sources[source].options)
+    try:
+        adapter = get_adapter(source, options)
+    except ValueError as err:  # pydantic's ValidationError is a ValueError
+        fail(f"{params_path}: sources.{source}.options: {err}", 2)
     items = adapter.items(Path(root))
     if not items:
         fail(f"{root}: no {source} sequences found; is sources.{source}.root the release's top folder?")
@@ -38,7 +42,8 @@ def ingest(
         templates = adapter.subject_templates(Path(root))
     except SourceError as err:
         fail(str(err))
-    tasks = [ReadTask(source, str(root), item, str(params.body_models.root)) for item in items]
+    tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())))
+             for item in items]
     outcomes: list[Outcome] = list(executor_from(params).map(read_item, tasks, f"ingest {source}"))
     with StageWriter(out, "ingest", source, synthetic=params.synthetic) as writer:
         writer.n_input = len(items)
@@ -57,7 +62,7 @@ def ingest(
                         raise typer.Exit(_stop(err, outcome))
                     writer.reject(item, str(err), file=seq.file, field="object")
                     continue
-                writer.add_sequence(*to_contract(source, seq, item))
+                writer.add_sequence(*to_contract(source, seq, item, adapter.world_to_yup))
         for name, tpl in sorted(objects.items()):
             writer.add_object(name, {"vertices": tpl.vertices.astype("float32"),
                                      "faces": tpl.faces.astype("int64")})

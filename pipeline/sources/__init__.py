@@ -21,8 +21,10 @@ ADAPTER_MODULES = {
 }
 
 
-def get_adapter(source: str) -> SourceAdapter:
-    """The adapter of ``source`` (each module defines ``ADAPTER``)."""
+def get_adapter(source: str, options: dict | None = None) -> SourceAdapter:
+    """The adapter of ``source`` (each module defines ``ADAPTER``), with ``options`` applied
+    (``sources.<name>.options`` in params; validated by the adapter's ``Options`` model)."""
     if source not in ADAPTER_MODULES:
         raise KeyError(f"unknown source {source!r}; known: {', '.join(ADAPTER_MODULES)}")
-    return import_module(ADAPTER_MODULES[source]).ADAPTER
+    adapter = import_module(ADAPTER_MODULES[source]).ADAPTER
+    return adapter.with_options(options) if options else adapter

@@ -17,7 +17,7 @@ import numpy as np
 
 from schemas.shards import FRAME_ARRAYS
 
-BODY_OBJECT_ARRAYS = tuple(k for k in FRAME_ARRAYS if k != "markers")
+BODY_OBJECT_ARRAYS = tuple(k for k in FRAME_ARRAYS if k not in ("markers", "time"))
 NUM_BETAS = 16  # betas are stored zero-padded to 16; the row says how many are real
 
 

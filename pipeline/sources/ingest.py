@@ -28,10 +28,11 @@ class ReadTask:
     root: str
     item: str
     body_models_root: str
+    options: tuple[tuple[str, Any], ...] = ()
 
 
 def read_item(task: ReadTask) -> list[NativeSequence]:
-    adapter = get_adapter(task.source)
+    adapter = get_adapter(task.source, dict(task.options))
     hands = partial(hand_pca, task.body_models_root)
     seqs = adapter.read(Path(task.root), task.item, hands)
     for seq in seqs:
@@ -54,8 +55,13 @@ def check_sequence(seq: NativeSequence) -> None:
         raise SourceError(seq.file, "frame_times", "strictly increasing times")
 
 
-def to_contract(source: str, seq: NativeSequence, item: str) -> tuple[dict[str, Any], dict, dict]:
-    """(index row, frame arrays, statics) of one sequence for the `StageWriter`."""
+def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.ndarray
+                ) -> tuple[dict[str, Any], dict, dict]:
+    """(index row, frame arrays, statics) of one sequence for the `StageWriter`.
+
+    The row keeps the rotation from the sequence's frame to y-up: the adapter's fixed one,
+    or the sequence's own where the source calibrates per capture (``extra['world_to_yup']``).
+    """
     n = seq.n_frames
     times = seq.frame_times if seq.frame_times is not None else np.arange(n) / seq.fps
     row = dict(
@@ -63,6 +69,7 @@ def to_contract(source: str, seq: NativeSequence, item: str) -> tuple[dict[str, 
         gender=seq.gender, body_model=seq.body_model, fps=float(seq.fps), n_frames=n,
         num_betas=int(seq.betas.shape[-1]), item=item, file=seq.file, text=list(seq.text),
         origin="mocap",
+        world_to_yup=np.asarray(seq.extra.get("world_to_yup", world_to_yup), dtype=float).reshape(9).tolist(),
     )
     frames = {k: np.asarray(seq.frames[k], dtype=np.float32) for k in BODY_OBJECT_ARRAYS}
     frames["time"] = np.asarray(times - times[0], dtype=np.float32)
