@@ -25,11 +25,14 @@ class SourceError(ValueError):
     """Bad input: names the file, the field and what was expected."""
 
     def __init__(self, path: str | os.PathLike, field: str, expected: str, found: Any = None):
-        self.path, self.field, self.expected = str(path), field, expected
+        self.path, self.field, self.expected, self.found = str(path), field, expected, found
         msg = f"{path}: field '{field}': expected {expected}"
         if found is not None:
             msg += f", found {found}"
         super().__init__(msg)
+
+    def __reduce__(self):  # rebuilt from its fields when it crosses a process boundary
+        return (SourceError, (self.path, self.field, self.expected, self.found))
 
 
 @dataclass

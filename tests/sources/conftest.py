@@ -1,0 +1,419 @@
+"""Fixtures for the adapter tests: synthetic body models, each source's SYNTHETIC native
+layout (written by ``pipeline.synth.native``), the truth to compare against, and a runner
+for the real ingest stage.
+
+The adapters never import ``pipeline.synth``; only these tests do, to build inputs and the
+truth the adapters' output is checked against.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import typer
+import yaml
+from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
+
+from pipeline.body.models import body_layer, hand_pca
+from pipeline.sources.base import NativeSequence
+from pipeline.store import StageReader
+from pipeline.synth.clip import SynthClip
+from pipeline.synth.native import chairs as synth_chairs
+from pipeline.synth.native import write_source
+from pipeline.synth.objects import CHAIR_PART_NAMES, chair_parts, object_mesh
+
+TOLERANCE_M = 1e-3
+# CHAIRS ships no gender: the fixture writer picks one (the adapter's `gender` option reads it)
+CHAIRS_GENDER = synth_chairs.GENDER
+CAMERA_SOURCES = ("behave", "intercap", "chairs")  # arbitrary camera tilt, yaw and offset
+
+
+# ------------------------------------------------------------------------ body models
+
+
+@pytest.fixture(scope="session")
+def body_models_root(tmp_path_factory) -> Path:
+    """SYNTHETIC SMPL-H / SMPL-X model files in the smplx layout."""
+    from pipeline.synth.bodies import write_body_models
+
+    root = tmp_path_factory.mktemp("body_models")
+    write_body_models(root)
+    return root
+
+
+@pytest.fixture(scope="session")
+def hands(body_models_root):
+    """The hand PCA provider the ingest stage hands to ``adapter.read``."""
+    return partial(hand_pca, str(body_models_root))
+
+
+_LAYERS: dict[tuple, torch.nn.Module] = {}
+
+
+def layer(root: Path, family: str, gender: str, num_betas: int, v_template: np.ndarray | None = None):
+    """A float64 body_layer (full hands, flat hand mean), cached per model and template."""
+    key = (str(root), family, gender, num_betas, None if v_template is None else v_template.tobytes())
+    if key not in _LAYERS:
+        _LAYERS[key] = body_layer(root, family, gender, num_betas=num_betas, v_template=v_template,
+                                  dtype=torch.float64)
+    return _LAYERS[key]
+
+
+def pose_body(model, *, betas, transl, global_orient, body_pose, left_hand_pose, right_hand_pose) -> np.ndarray:
+    """Vertices (T,V,3) of a body_layer; betas (k,), the rest per frame."""
+    t = transl.shape[0]
+    f64 = partial(torch.as_tensor, dtype=torch.float64)
+    inputs = dict(
+        betas=f64(np.tile(betas[: model.num_betas], (t, 1))), transl=f64(transl),
+        global_orient=f64(global_orient), body_pose=f64(body_pose.reshape(t, -1)),
+        left_hand_pose=f64(left_hand_pose.reshape(t, -1)), right_hand_pose=f64(right_hand_pose.reshape(t, -1)),
+    )
+    if model.name() == "SMPL-X":
+        inputs.update({k: torch.zeros(t, 3, dtype=torch.float64) for k in ("jaw_pose", "leye_pose", "reye_pose")})
+        inputs["expression"] = torch.zeros(t, model.num_expression_coeffs, dtype=torch.float64)
+    with torch.no_grad():
+        return model(**inputs).vertices.numpy()
+
+
+def rest_pelvis(model, betas: np.ndarray) -> np.ndarray:
+    """The rest pelvis joint J0 (3,) of a layer for ``betas``."""
+    with torch.no_grad():
+        b = torch.as_tensor(betas[: model.num_betas], dtype=torch.float64)[None]
+        return model(betas=b).joints[0, 0].numpy()
+
+
+# ------------------------------------------------------------------------ posing the adapter output
+
+
+def adapter_vertices(seq: NativeSequence, world_to_yup: np.ndarray, root: Path, template: np.ndarray,
+                     v_template: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Body (T,V,3) and object (T,N,3) vertices of a NativeSequence, brought to y-up by
+    rotating its parameters with ``world_to_yup`` (R): ``global_orient' = R * orient``,
+    ``transl' = R @ (transl + J0) - J0`` (smplx turns the body about its rest pelvis J0),
+    object ``rotation' = R * rotation``, ``translation' = R @ translation``."""
+    n_betas = max(int(seq.betas.shape[0]), 1)
+    betas = np.zeros(n_betas)
+    betas[: seq.betas.shape[0]] = seq.betas
+    model = layer(root, seq.body_model, seq.gender, n_betas, v_template)
+    r = Rotation.from_matrix(world_to_yup)
+    j0 = rest_pelvis(model, betas)
+    f = seq.frames
+    body = pose_body(
+        model, betas=betas, transl=(f["body/transl"] + j0) @ world_to_yup.T - j0,
+        global_orient=(r * Rotation.from_rotvec(f["body/global_orient"])).as_rotvec(),
+        body_pose=f["body/body_pose"], left_hand_pose=f["body/left_hand_pose"],
+        right_hand_pose=f["body/right_hand_pose"],
+    )
+    rot = (r * Rotation.from_rotvec(f["object/rotation"])).as_matrix()
+    obj = np.einsum("tij,nj->tni", rot, template) + (f["object/translation"] @ world_to_yup.T)[:, None]
+    return body, obj
+
+
+def truth_vertices(clip: SynthClip, frames, root: Path, template: np.ndarray,
+                   hands: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The clip's clean world body (T,V,3) and object (T,N,3) vertices at clip ``frames``;
+    ``hands`` replaces the clip's hand poses (for layouts that carry none)."""
+    idx = np.asarray(frames)
+    model = layer(root, clip.body_model, clip.gender, clip.betas.shape[0])
+    left, right = hands if hands is not None else (clip.left_hand_pose[idx], clip.right_hand_pose[idx])
+    body = pose_body(model, betas=clip.betas, transl=clip.transl[idx], global_orient=clip.global_orient[idx],
+                     body_pose=clip.body_pose[idx], left_hand_pose=left, right_hand_pose=right)
+    rot = Rotation.from_rotvec(clip.object_rotation[idx]).as_matrix()
+    obj = np.einsum("tij,nj->tni", rot, template) + clip.object_translation[idx][:, None]
+    return body, obj
+
+
+@dataclass
+class Fit:
+    """A rigid map ``p -> rotation @ p + translation`` fitted from adapter to truth points."""
+
+    rotation: np.ndarray
+    translation: np.ndarray
+    body_error_m: float  # largest vertex distance after the fit
+    object_error_m: float
+    tilt_deg: float  # angle between the fitted rotation's image of +y and +y
+
+    def __str__(self) -> str:
+        return (f"body {self.body_error_m * 1e3:.4f} mm, object {self.object_error_m * 1e3:.4f} mm, "
+                f"tilt {self.tilt_deg:.2f} deg")
+
+
+def fit_rigid(ours: tuple[np.ndarray, np.ndarray], truth: tuple[np.ndarray, np.ndarray], yaw_only: bool) -> Fit:
+    """Least-squares rotation (about y only, or free) and translation taking our body and
+    object points onto the truth's (Kabsch over all vertices of all frames)."""
+    a = np.concatenate([ours[0].reshape(-1, 3), ours[1].reshape(-1, 3)])
+    b = np.concatenate([truth[0].reshape(-1, 3), truth[1].reshape(-1, 3)])
+    ca, cb = a.mean(0), b.mean(0)
+    h = (a - ca).T @ (b - cb)
+    if yaw_only:
+        angle = np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2])
+        rot = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
+    else:
+        u, _, vt = np.linalg.svd(h)
+        d = np.sign(np.linalg.det(vt.T @ u.T))
+        rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    t = cb - rot @ ca
+
+    def err(x, y):
+        return float(np.linalg.norm(x @ rot.T + t - y, axis=-1).max())
+
+    tilt = float(np.degrees(np.arccos(np.clip(rot[1, 1], -1.0, 1.0))))
+    return Fit(rot, t, err(ours[0], truth[0]), err(ours[1], truth[1]), tilt)
+
+
+def pca_span_hands(clip: SynthClip, frames, root: Path, n_comps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The clip's hands (T,15,3) at ``frames`` as a PCA-``n_comps`` layout can carry them:
+    the least-squares projection of ``hand - mean`` onto the model's first components."""
+    idx = np.asarray(frames)
+    lc, lm, rc, rm = hand_pca(root, clip.body_model, clip.gender)
+    out = []
+    for pose, comps, mean in ((clip.left_hand_pose, lc, lm), (clip.right_hand_pose, rc, rm)):
+        rel = pose[idx].reshape(len(idx), 45) - mean
+        coeffs = np.linalg.lstsq(comps[:n_comps].T, rel.T, rcond=None)[0].T
+        out.append((coeffs @ comps[:n_comps] + mean).reshape(-1, 15, 3))
+    return out[0], out[1]
+
+
+def compare_with_truth(fixture: NativeFixture, adapter, hands, root: Path, truth_hands=None) -> list[tuple[str, Fit]]:
+    """Read every item of a fixture, pose it and fit it onto the clip's truth (yaw-only for
+    fixed-world sources, free rotation for camera sources). ``truth_hands(clip, written, seq)``
+    may give the hands the truth is posed with (for layouts that cannot carry the clip's)."""
+    objects, subjects = adapter.objects(fixture.root), adapter.subject_templates(fixture.root)
+    fits = []
+    for item in adapter.items(fixture.root):
+        (seq,) = adapter.read(fixture.root, item, hands)
+        clip, written = fixture.clip_of(item)
+        assert seq.n_frames == len(written.frames), (item, seq.n_frames, len(written.frames))
+        ours = adapter_vertices(seq, adapter.world_to_yup, root, objects[seq.object].vertices,
+                                subjects.get(seq.extra.get("v_template")))
+        override = truth_hands(clip, written, seq) if truth_hands else None
+        truth = truth_vertices(clip, written.frames, root, fixture.templates[clip.object_name], override)
+        fit = fit_rigid(ours, truth, yaw_only=fixture.source not in CAMERA_SOURCES)
+        report(fixture.source, item=item, frames=seq.n_frames, fit=str(fit))
+        fits.append((item, fit))
+    worst = max(max(f.body_error_m, f.object_error_m) for _, f in fits)
+    report(fixture.source, sequences=len(fits), max_vertex_error_mm=f"{worst * 1e3:.4f}")
+    return fits
+
+
+# ------------------------------------------------------------------------ synthetic native fixtures
+
+
+@dataclass
+class NativeFixture:
+    source: str
+    root: Path
+    clips: dict[str, SynthClip]
+    written: list  # WrittenClip
+    templates: dict[str, np.ndarray]  # clip object name -> truth template (N,3), clip frame
+
+    def clip_of(self, item: str):
+        """(SynthClip, WrittenClip) an item was written from (CHAIRS: native name '<seq>/<view>')."""
+        file, _, seq = item.partition("#")
+        for w in self.written:
+            if (w.native_name.split("/")[0] == seq) if seq else any(f == file or f.startswith(file + "/") for f in w.files):
+                return self.clips[w.clip], w
+        raise KeyError(f"no written clip for item {item}")
+
+
+FIXTURE_FPS = {"grab": 120.0, "behave": 30.0, "intercap": 30.0, "chairs": 10.0}
+
+
+def _fixture_clips(source: str, root: Path, library: bool) -> list[SynthClip]:
+    """Hand-made clips (fast, the default), or the synthetic motion library's clips for
+    ``source`` (``pipeline.synth.motions``: long clips, for the slow tests)."""
+    if not library:
+        return _hand_made_clips(source, root)
+    motions = pytest.importorskip("pipeline.synth.motions")
+    return [spec.sample(FIXTURE_FPS[source], root) for spec in motions.fixture_clips(source)]
+
+
+def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
+    plan = {
+        "grab": [("male", "mug", "lift", 30), ("female", "apple", "pass", 26), ("male", "toothpaste", "use", 24)],
+        "behave": [("male", "backpack", "hand", 40), ("female", "boxsmall", "lift", 33), ("male", "stool", "sit", 28)],
+        "intercap": [("male", "01", "lift", 24), ("female", "06", "carry", 20), ("female", "09", "drink", 22)],
+        "chairs": [(CHAIRS_GENDER, "17", "sit", 14), (CHAIRS_GENDER, "46", "sit", 12), (CHAIRS_GENDER, "24", "sit", 10)],
+    }[source]
+    family = "smplh" if source == "behave" else "smplx"
+    comps = {"grab": 24, "intercap": 12}.get(source)
+    clips = []
+    for i, (gender, obj, action, n) in enumerate(plan):
+        rng = np.random.default_rng(100 * i + len(source))
+        t = np.linspace(0.0, 1.0, n)[:, None]
+
+        def wave(width, amp, rng=rng, t=t):
+            f, p = rng.uniform(0.3, 1.2, width), rng.uniform(0, 2 * np.pi, width)
+            return amp * np.sin(2 * np.pi * f * t + p)
+
+        betas = np.zeros(16)
+        betas[: 16 if source == "grab" else 10] = rng.normal(0, 0.8, 16 if source == "grab" else 10)
+        lc, lm, rc, rm = hand_pca(root, family, gender)
+        if comps:
+            left = (wave(comps, 1.0) @ lc[:comps] + lm).reshape(n, 15, 3)
+            right = (wave(comps, 1.0) @ rc[:comps] + rm).reshape(n, 15, 3)
+        elif source == "chairs":
+            left, right = np.tile(lm, (n, 1)).reshape(n, 15, 3), np.tile(rm, (n, 1)).reshape(n, 15, 3)
+        else:
+            left, right = wave(45, 0.3).reshape(n, 15, 3), wave(45, 0.3).reshape(n, 15, 3)
+        yaw = Rotation.from_euler("y", (1.5 * t[:, 0] + i)[:, None])
+        orient = yaw * Rotation.from_rotvec(wave(3, 0.15))
+        transl = np.concatenate([0.8 * t + i * 0.3, 0.9 + wave(1, 0.03), 0.4 * t], axis=1)
+        clips.append(SynthClip(
+            name=f"{source}-{i}", subject=f"{source}-subject-{i}", gender=gender, body_model=family,
+            betas=betas, fps=FIXTURE_FPS[source], transl=transl, global_orient=orient.as_rotvec(),
+            body_pose=wave(63, 0.25).reshape(n, 21, 3), left_hand_pose=left, right_hand_pose=right,
+            object_name=obj, object_rotation=Rotation.from_rotvec(wave(3, 1.2)).as_rotvec(),
+            object_translation=transl + np.array([0.1, 0.05, 0.4]) + wave(3, 0.05),
+            text=f"a person uses the {obj}", action=action,
+        ))
+    return clips
+
+
+def _truth_template(source: str, name: str) -> tuple[object, np.ndarray]:
+    """(what write_source takes for the object, its truth vertices in the clip frame (N,3))."""
+    if source == "chairs":
+        parts = chair_parts(name)
+        return parts, np.concatenate([parts[p].vertices for p in CHAIR_PART_NAMES if p in parts])
+    mesh = object_mesh(source, name)
+    return mesh, np.asarray(mesh.vertices)
+
+
+_FIXTURES: dict[tuple[str, bool], NativeFixture] = {}
+
+
+@pytest.fixture(scope="session")
+def native_fixture(tmp_path_factory, body_models_root):
+    """``native_fixture(source, library=False)`` -> the source's SYNTHETIC release, written
+    once per session from hand-made clips (or the motion library's)."""
+
+    def build(source: str, library: bool = False) -> NativeFixture:
+        key = (source, library)
+        if key not in _FIXTURES:
+            clips = _fixture_clips(source, body_models_root, library)
+            objects, templates = {}, {}
+            for clip in clips:
+                objects[clip.object_name], templates[clip.object_name] = _truth_template(source, clip.object_name)
+            root = tmp_path_factory.mktemp(f"native-{source}{'-library' if library else ''}") / source
+            written = write_source(source, clips, objects, body_models_root, root)
+            _FIXTURES[key] = NativeFixture(source, root, {c.name: c for c in clips}, written, templates)
+        return _FIXTURES[key]
+
+    return build
+
+
+# ------------------------------------------------------------------------ running the stage
+
+
+@dataclass
+class StageRun:
+    exit_code: int
+    output: str
+    out: Path
+
+    def reader(self) -> StageReader:
+        return StageReader(self.out)
+
+
+@pytest.fixture
+def run_ingest(tmp_path, body_models_root):
+    """``run_ingest(source, root, on_error='skip')`` runs the real ``interact ingest`` stage."""
+    from stages.ingest import ingest
+
+    app = typer.Typer()
+    app.command()(ingest)
+    count = iter(range(1000))
+
+    def run(source: str, root: Path, on_error: str = "skip", options: dict | None = None) -> StageRun:
+        k = next(count)
+        out = tmp_path / f"ingest-{source}-{k}"
+        params = tmp_path / f"params-{k}.yaml"
+        params.write_text(yaml.safe_dump({
+            "data_dir": str(tmp_path / "data"), "synthetic": True,
+            "sources": {source: {"root": str(root), "options": options or {}}},
+            "body_models": {"root": str(body_models_root)},
+            "executor": {"kind": "serial", "workers": 1, "progress": False},
+            "on_error": on_error,
+        }))
+        result = CliRunner().invoke(app, ["--source", source, "--in", str(root), "--out", str(out), "-p", str(params)])
+        if result.exception and not isinstance(result.exception, SystemExit):
+            raise result.exception
+        return StageRun(result.exit_code, result.output, out)
+
+    return run
+
+
+def copy_tree(src: Path, dst: Path) -> Path:
+    """A writable copy of a release folder (the fixtures are shared by the session, the
+    real samples are read-only)."""
+    shutil.copytree(src, dst)
+    for path in [dst, *dst.rglob("*")]:
+        path.chmod(path.stat().st_mode | 0o200)
+    return dst
+
+
+def report(source: str, **figures) -> None:
+    """Print a test's figures on one line (``pytest -s`` shows them)."""
+    print(f"[{source}] " + ", ".join(f"{k}={v}" for k, v in figures.items()))
+
+
+# ------------------------------------------------------------------------ breaking inputs
+
+
+def save_npz(path: Path, arrays: dict, object_scalars: bool = False) -> None:
+    """An .npz of ``arrays``; ``object_scalars`` stores each value as a 0-d object array (GRAB)."""
+    out = {}
+    for key, value in arrays.items():
+        if object_scalars:
+            holder = np.empty((), dtype=object)
+            holder[()] = value
+            value = holder
+        out[key] = value
+    with open(path, "wb") as f:
+        np.savez(f, **out)
+
+
+def truncate(path: Path, keep: float = 0.5) -> None:
+    """Cut a file to a fraction of its bytes (a broken download)."""
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+
+
+class Payload:
+    """Unpickling this runs ``touch <target>``: what a malicious data file would do."""
+
+    def __init__(self, target: Path):
+        self.target = str(target)
+
+    def __reduce__(self):
+        import os
+
+        return os.system, (f"touch {self.target}",)
+
+
+def assert_source_error(err, file_part: str, field_part: str) -> None:
+    """A SourceError naming the file and the field."""
+    message = str(err.value)
+    assert file_part in err.value.path and file_part in message, message
+    assert field_part in err.value.field and f"'{err.value.field}'" in message, message
+    assert "expected" in message, message
+
+
+def stage_rejects(run: StageRun) -> dict[str, dict]:
+    """item -> reject row of a stage run."""
+    return {r["item"]: r for r in run.reader().rejects().to_pylist()}
+
+
+def check_counts(run: StageRun) -> tuple[int, int, int]:
+    """(n_input, n_sequences, n_rejected) of a stage run, asserting in = out + rejected."""
+    m = run.reader().manifest()
+    assert m.n_input == m.n_sequences + m.n_rejected, m
+    assert len(run.reader().seq_ids) == m.n_sequences
+    return m.n_input, m.n_sequences, m.n_rejected

@@ -1,0 +1,363 @@
+"""HODome adapter: the SYNTHETIC 2026 release matches its clips' truth, the legacy SMPL-H
+layout converts EasyMocap's root, and bad input is named and rejected item by item.
+
+Fixtures ``body_models_root``, ``hands`` and ``run_ingest`` come from this folder's conftest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import tarfile
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import smplx
+import torch
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from pipeline.body.forward import body_vertices, rest_pelvis
+from pipeline.motion.world import object_vertices, transform_sequence
+from pipeline.sources.base import SourceError
+from pipeline.sources.hodome import ADAPTER, HODomeAdapter, load_mesh
+from pipeline.synth.native import write_source
+from pipeline.synth.objects import object_mesh
+
+FPS = 60.0
+STRIDE = 4  # compare every 4th frame: the release keeps every frame of the clip
+TOLERANCE_M = 1e-3
+
+
+# ------------------------------------------------------------------ fixtures and truth
+
+
+@lru_cache(maxsize=8)
+def _layer(root: str, family: str, gender: str, **kwargs):
+    options = dict(use_pca=False, flat_hand_mean=True, num_betas=16) | kwargs
+    return smplx.create(root, model_type=family, gender=gender, ext="npz", dtype=torch.float64, **options)
+
+
+def _betas16(betas: np.ndarray) -> np.ndarray:
+    out = np.zeros(16)
+    out[: betas.shape[0]] = betas
+    return out
+
+
+def _posed(frames: dict, betas: np.ndarray, family: str, gender: str, models: Path, template: np.ndarray,
+           world_to_yup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body (T,V,3) and object (T,N,3) vertices of contract frames, turned by ``world_to_yup``."""
+    layer = _layer(str(models), family, gender)
+    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
+    body = body_vertices(layer, frames, betas)
+    return body, object_vertices(template, frames["object/rotation"], frames["object/translation"])
+
+
+def _clip_frames(clip, idx: np.ndarray) -> dict:
+    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
+            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": clip.left_hand_pose[idx],
+            "body/right_hand_pose": clip.right_hand_pose[idx], "object/rotation": clip.object_rotation[idx],
+            "object/translation": clip.object_translation[idx]}
+
+
+def _fit_about_vertical(ours: tuple, truth: tuple) -> tuple[float, float, float]:
+    """Least-squares turn about +y and shift taking ours onto truth: (body, object) largest
+    vertex errors (m) and the turn (deg)."""
+    a = np.concatenate([x.reshape(-1, 3) for x in ours])
+    b = np.concatenate([x.reshape(-1, 3) for x in truth])
+    h = (a - a.mean(0)).T @ (b - b.mean(0))
+    angle = np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2])
+    rot = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
+    shift = b.mean(0) - rot @ a.mean(0)
+    errors = [float(np.linalg.norm(x @ rot.T + shift - y, axis=-1).max()) for x, y in zip(ours, truth, strict=True)]
+    return errors[0], errors[1], float(np.degrees(angle))
+
+
+@pytest.fixture(scope="session")
+def release(tmp_path_factory, body_models_root):
+    """The SYNTHETIC HODome release of the fixture clips: (root, clips by name, written, meshes)."""
+    from pipeline.synth.motions import fixture_clips
+
+    clips = []
+    for spec in fixture_clips("hodome"):
+        clip = spec.sample(FPS, body_models_root)
+        betas = clip.betas.copy()
+        betas[10:] = 0.0  # the release stores 10 betas
+        clips.append(dataclasses.replace(clip, betas=betas))
+    meshes = {c.object_name: object_mesh("hodome", c.object_name) for c in clips}
+    root = tmp_path_factory.mktemp("hodome-release") / "hodome"
+    written = write_source("hodome", clips, meshes, body_models_root, root)
+    return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
+
+
+def test_release_matches_synthetic_truth(release, body_models_root, hands):
+    root, clips, written, meshes = release
+    templates = ADAPTER.objects(root)
+    items = ADAPTER.items(root)
+    assert items == sorted(f"smplx/{name}.npz" for name in written)
+    worst = 0.0
+    for item in items:
+        (seq,) = ADAPTER.read(root, item, hands)
+        w = written[seq.name]
+        clip = clips[w.clip]
+        assert (seq.subject, seq.object, seq.gender, seq.body_model, seq.fps) == (
+            seq.name.split("_")[0], clip.object_name, "neutral", "smplx", FPS)
+        assert seq.n_frames == len(w.frames) and seq.frame_times is None
+        idx = np.arange(0, seq.n_frames, STRIDE)
+        ours = _posed({k: v[idx] for k, v in seq.frames.items()}, _betas16(seq.betas), "smplx", "neutral",
+                      body_models_root, templates[seq.object].vertices, ADAPTER.world_to_yup)
+        truth = _posed(_clip_frames(clip, np.asarray(w.frames)[idx]), clip.betas, "smplx", "neutral",
+                       body_models_root, np.asarray(meshes[clip.object_name].vertices), np.eye(3))
+        body_err, obj_err, turn = _fit_about_vertical(ours, truth)
+        print(f"[hodome] {item}: {seq.n_frames} frames, body {body_err * 1e3:.4f} mm, "
+              f"object {obj_err * 1e3:.4f} mm, turn {turn:.3f} deg")
+        worst = max(worst, body_err, obj_err)
+    print(f"[hodome] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f}")
+    assert worst < TOLERANCE_M
+
+
+def test_templates_are_centred_file_vertices(release):
+    root, _, _, _ = release
+    for name, tpl in ADAPTER.objects(root).items():
+        raw, faces = load_mesh(root / "scaned_object" / name / f"{name}_face1000.obj")
+        np.testing.assert_allclose(tpl.vertices, raw - raw.mean(0), atol=1e-12)
+        np.testing.assert_array_equal(tpl.faces, faces)
+
+
+def test_obj_vertices_are_read_as_listed(tmp_path):
+    """A textured OBJ: trimesh would split vertices at UV seams and move the vertex mean."""
+    path = tmp_path / "t.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
+                    "f 1/1 2/2 3/3\nf 1/4 3/3 4/1\nf 2/2 4/4 3/3\n")
+    vertices, faces = load_mesh(path)
+    assert vertices.shape == (4, 3) and faces.shape == (3, 3)
+    np.testing.assert_allclose(vertices.mean(0), [0.25, 0.25, 0.25])
+
+
+def test_template_inside_a_tar_archive(release, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    name = sorted(p.name for p in (root / "scaned_object").iterdir())[0]
+    folder = root / "scaned_object" / name
+    with tarfile.open(root / "scaned_object" / f"{name}.tar", "w") as tar:
+        tar.add(folder, arcname=name)
+    expected = ADAPTER.objects(root)[name]
+    shutil.rmtree(folder)
+    got = ADAPTER.objects(root)[name]
+    np.testing.assert_allclose(got.vertices, expected.vertices, atol=1e-12)
+    np.testing.assert_array_equal(got.faces, expected.faces)
+
+
+# ------------------------------------------------------------------ variants of the release
+
+
+def _npz(path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as data:  # the fixture's own plain arrays
+        return {k: data[k] for k in data.files}
+
+
+def _save(path: Path, arrays: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as f:
+        np.savez(f, **arrays)
+
+
+def test_frame_ids_with_gaps_index_the_object(release, hands, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    name = sorted(release[2])[0]
+    body = _npz(root / "smplx" / f"{name}.npz")
+    keep = np.r_[0:10, 15:40]
+    _save(root / "smplx" / f"{name}.npz",
+          {k: (v[keep] if np.ndim(v) and v.shape[0] == body["transl"].shape[0] else v) for k, v in body.items()})
+    (full,) = ADAPTER.read(release[0], f"smplx/{name}.npz", hands)
+    (seq,) = ADAPTER.read(root, f"smplx/{name}.npz", hands)
+    assert seq.extra["object_frames"] == "frame_ids"
+    np.testing.assert_allclose(seq.frame_times, body["frame_ids"][keep] / FPS)
+    for key in ("object/rotation", "object/translation", "body/transl"):
+        np.testing.assert_allclose(seq.frames[key], full.frames[key][keep], atol=1e-12)
+    with pytest.raises(SourceError) as err:
+        HODomeAdapter.with_options({"object_frames": "rows"}).read(root, f"smplx/{name}.npz", hands)
+    assert err.value.field == "object_R" and "one per body row" in str(err.value)
+
+
+def test_flat_hand_mean_option_adds_the_model_mean(release, hands):
+    root, _, written, _ = release
+    item = f"smplx/{sorted(written)[0]}.npz"
+    (flat,) = ADAPTER.read(root, item, hands)
+    (mean,) = HODomeAdapter.with_options({"flat_hand_mean": False}).read(root, item, hands)
+    _, mean_l, _, mean_r = hands("smplx", "neutral")
+    np.testing.assert_allclose(mean.frames["body/left_hand_pose"], flat.frames["body/left_hand_pose"]
+                               + mean_l.reshape(15, 3))
+    np.testing.assert_allclose(mean.frames["body/right_hand_pose"], flat.frames["body/right_hand_pose"]
+                               + mean_r.reshape(15, 3))
+    assert mean.extra["flat_hand_mean"] is False
+    with pytest.raises(ValueError, match="sources.hodome.options.flat_hands"):
+        HODomeAdapter.with_options({"flat_hands": True})
+
+
+def _legacy_release(tmp_path: Path, models: Path, pca: int | None) -> tuple[Path, np.ndarray, np.ndarray]:
+    """A hand-made legacy layout (smplh/ + object/ + scaned_object/) and the vertices
+    EasyMocap gives its bodies, computed here directly: ``R(Rh) @ lbs(poses) + Th``."""
+    rng = np.random.default_rng(7)
+    n = 12
+    betas = np.zeros(16)
+    betas[:10] = rng.normal(0, 1, 10)
+    root_pose = Rotation.from_rotvec(rng.normal(0, 0.3, (n, 3))).as_rotvec()
+    body_pose = rng.normal(0, 0.3, (n, 63))
+    rh = Rotation.random(n, random_state=3).as_rotvec()
+    th = rng.normal(0, 1, (n, 3))
+    if pca is None:
+        hand_part = rng.normal(0, 0.4, (n, 90))
+        model = _layer(str(models), "smplh", "neutral")
+        hand_args = {"left_hand_pose": hand_part[:, :45], "right_hand_pose": hand_part[:, 45:]}
+    else:
+        hand_part = rng.normal(0, 1.0, (n, 2 * pca))
+        model = _layer(str(models), "smplh", "neutral", use_pca=True, num_pca_comps=pca, flat_hand_mean=False)
+        hand_args = {"left_hand_pose": hand_part[:, :pca], "right_hand_pose": hand_part[:, pca:]}
+    f64 = {k: torch.as_tensor(v, dtype=torch.float64) for k, v in hand_args.items()}
+    with torch.no_grad():
+        lbs = model(betas=torch.as_tensor(np.tile(betas[: model.num_betas], (n, 1))), global_orient=torch.as_tensor(root_pose),
+                    body_pose=torch.as_tensor(body_pose), **f64).vertices.numpy()
+    expected = np.einsum("tij,tvj->tvi", Rotation.from_rotvec(rh).as_matrix(), lbs) + th[:, None]
+    root = tmp_path / "hodome-legacy"
+    root.mkdir()
+    (root / "SYNTHETIC.md").write_text("SYNTHETIC - a hand-made legacy HODome layout written by tests/sources/test_hodome.py\n")
+    poses = np.concatenate([root_pose, body_pose, hand_part], axis=1)
+    _save(root / "smplh" / "subject07_box.npz", {"betas": np.tile(betas, (n, 1, 1)), "poses": poses[:, None],
+                                                 "Rh": rh[:, None], "Th": th[:, None]})
+    _save(root / "object" / "subject07_box.npz", {"object_R": Rotation.random(n, random_state=4).as_matrix(),
+                                                  "object_T": rng.normal(0, 1, (n, 1, 3)), "mocap_frame_rate": 60})
+    box = trimesh.creation.box(extents=(0.3, 0.2, 0.4))
+    box.apply_translation((0.5, -0.2, 0.1))
+    (root / "scaned_object" / "box").mkdir(parents=True)
+    box.export(root / "scaned_object" / "box" / "box_face1000.obj")
+    return root, expected, betas
+
+
+@pytest.mark.parametrize("pca", [None, 6])
+def test_legacy_smplh_layout(tmp_path, body_models_root, hands, pca):
+    root, expected, betas = _legacy_release(tmp_path, body_models_root, pca)
+    assert ADAPTER.items(root) == ["smplh/subject07_box.npz"]
+    (seq,) = ADAPTER.read(root, "smplh/subject07_box.npz", hands)
+    assert (seq.body_model, seq.gender, seq.extra["layout"]) == ("smplh", "neutral", "smplh-legacy")
+    assert seq.extra["hands"] == ("full" if pca is None else f"pca{pca}")
+    np.testing.assert_allclose(seq.betas, betas)
+    layer = _layer(str(body_models_root), "smplh", "neutral")
+    got = body_vertices(layer, seq.frames, seq.betas)
+    err = float(np.abs(got - expected).max())
+    print(f"[hodome] legacy smplh ({seq.extra['hands']}): max vertex error {err * 1e3:.6f} mm")
+    assert err < 1e-6
+
+
+def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, hands, release):
+    legacy, _, _ = _legacy_release(tmp_path, body_models_root, None)
+    shutil.copytree(release[0] / "smplx", legacy / "smplx")
+    both = ADAPTER.items(legacy)
+    assert "smplh/subject07_box.npz" in both and all(i.startswith(("smplx/", "smplh/")) for i in both)
+    assert HODomeAdapter.with_options({"layout": "smplh"}).items(legacy) == ["smplh/subject07_box.npz"]
+    shutil.copy(legacy / "smplh" / "subject07_box.npz", legacy / "smplx" / "subject07_box.npz")
+    assert "smplh/subject07_box.npz" not in ADAPTER.items(legacy)  # auto prefers smplx/
+
+
+# ------------------------------------------------------------------ bad input
+
+
+class _Payload:
+    """Unpickling this would run ``touch <target>``."""
+
+    def __init__(self, target: Path):
+        self.target = str(target)
+
+    def __reduce__(self):
+        import os
+
+        return os.system, (f"touch {self.target}",)
+
+
+def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[str, tuple[str, str]]]:
+    """A copy of the release plus one broken sequence per case: item -> (file part, field)."""
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    base = sorted(release[2])[0]
+    obj = base.split("_")[-1]
+    body, pose = _npz(root / "smplx" / f"{base}.npz"), _npz(root / "object" / f"{base}.npz")
+    n = body["transl"].shape[0]
+    cases: dict[str, tuple[str, str]] = {}
+
+    def add(k: int, body_arrays: dict | None, object_arrays: dict | None, file: str, field: str, obj_name=obj):
+        name = f"subject{90 + k}_{obj_name}"
+        if body_arrays is not None:
+            _save(root / "smplx" / f"{name}.npz", body_arrays)
+        if object_arrays is not None:
+            _save(root / "object" / f"{name}.npz", object_arrays)
+        cases[f"smplx/{name}.npz"] = (file.format(name=name), field)
+
+    add(0, body, None, "object/{name}.npz", "file")  # missing file
+    add(1, {k: v for k, v in body.items() if k != "transl"}, pose, "smplx/{name}.npz", "transl")
+    add(2, {**body, "body_pose": body["body_pose"][:, :62]}, pose, "smplx/{name}.npz", "body_pose")
+    nan = body["global_orient"].copy()
+    nan[3, 1] = np.nan
+    add(3, {**body, "global_orient": nan}, pose, "smplx/{name}.npz", "global_orient")
+    add(4, {k: (v[:1] if np.ndim(v) and v.shape[0] == n else v) for k, v in body.items()},
+        {**pose, "object_R": pose["object_R"][:1], "object_T": pose["object_T"][:1]}, "smplx/{name}.npz", "transl")
+    add(5, body, pose, "smplx/{name}.npz", "object", obj_name="lamp")  # unknown object
+    add(6, body, {**pose, "object_R": 2.0 * pose["object_R"]}, "object/{name}.npz", "object_R")
+    add(7, body, pose, "smplx/{name}.npz", "file")
+    path = root / "smplx" / f"subject97_{obj}.npz"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # truncated download
+    evil = np.empty((), dtype=object)
+    evil[()] = _Payload(pwned)
+    add(8, {**body, "gender": evil}, pose, "smplx/{name}.npz", "pickle")
+    return root, cases
+
+
+def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
+    pwned = tmp_path / "pwned"
+    root, cases = _broken_release(release, tmp_path, pwned)
+    run = run_ingest("hodome", root, on_error="skip")
+    assert run.exit_code == 0, run.output
+    rejects = {r["item"]: r for r in run.reader().rejects().to_pylist()}
+    for item, (file, field) in cases.items():
+        row = rejects[item]
+        print(f"[hodome] rejected {item}: {row['reason']}")
+        assert file in row["file"] and row["field"] == field, row
+        assert file in row["reason"] and f"'{field}'" in row["reason"] and "expected" in row["reason"]
+    manifest = run.reader().manifest()
+    assert manifest.n_input == manifest.n_sequences + manifest.n_rejected
+    assert manifest.n_rejected == len(cases)
+    assert sorted(run.reader().seq_ids) == sorted(f"hodome/{name}" for name in release[2])
+    assert not pwned.exists()
+
+
+def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    name = sorted(release[2])[0]
+    body = _npz(root / "smplx" / f"{name}.npz")
+    _save(root / "smplx" / f"{name}.npz", {**body, "body_pose": body["body_pose"][:, :62]})
+    run = run_ingest("hodome", root, on_error="fail")
+    assert run.exit_code == 1
+    message = " ".join(run.output.split())
+    assert f"{name}.npz: field 'body_pose': expected shape (" in message and "63), found" in message
+
+
+def test_malicious_pickle_is_refused_and_never_runs(release, hands, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    name = sorted(release[2])[0]
+    pwned = tmp_path / "pwned"
+    evil = np.empty((), dtype=object)
+    evil[()] = _Payload(pwned)
+    body = _npz(root / "smplx" / f"{name}.npz")
+    _save(root / "smplx" / f"{name}.npz", {**body, "gender": evil})
+    with pytest.raises(SourceError) as err:
+        ADAPTER.read(root, f"smplx/{name}.npz", hands)
+    assert err.value.field == "pickle" and "system" in str(err.value)
+    assert not pwned.exists()
+
+
+def test_unreadable_template_is_named(release, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "hodome")
+    name = sorted(p.name for p in (root / "scaned_object").iterdir())[0]
+    (root / "scaned_object" / name / f"{name}_face1000.obj").write_text("v 0 0 0\n")
+    with pytest.raises(SourceError) as err:
+        ADAPTER.objects(root)
+    assert err.value.field == "mesh" and f"{name}_face1000.obj" in err.value.path

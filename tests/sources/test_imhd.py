@@ -1,0 +1,253 @@
+"""IMHD adapter: the SYNTHETIC release (per-date worlds, some z-up) matches its clips' truth
+once each sequence's detected up axis is applied, and bad input is named and rejected.
+
+Fixtures ``body_models_root``, ``hands`` and ``run_ingest`` come from this folder's conftest.
+"""
+
+from __future__ import annotations
+
+import pickle
+import shutil
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import smplx
+import torch
+from scipy.spatial.transform import Rotation
+
+from pipeline.body.forward import body_vertices, rest_pelvis
+from pipeline.io.safe_pickle import load_pickle
+from pipeline.motion.world import object_vertices, transform_sequence
+from pipeline.sources.base import SourceError
+from pipeline.sources.imhd import ADAPTER, AXES, IMHDAdapter
+from pipeline.synth.native import write_source
+from pipeline.synth.objects import object_mesh
+
+FPS = 60.0
+STRIDE = 3
+TOLERANCE_M = 1e-3
+
+
+# ------------------------------------------------------------------ fixtures and truth
+
+
+@lru_cache(maxsize=2)
+def _layer(root: str):
+    return smplx.create(root, model_type="smplh", gender="neutral", ext="npz", dtype=torch.float64, num_betas=16,
+                        use_pca=False, flat_hand_mean=True)
+
+
+def _posed(frames: dict, betas: np.ndarray, models: Path, template: np.ndarray,
+           world_to_yup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body (T,V,3) and object (T,N,3) vertices of contract frames, turned by ``world_to_yup``."""
+    layer = _layer(str(models))
+    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
+    body = body_vertices(layer, frames, betas)
+    return body, object_vertices(template, frames["object/rotation"], frames["object/translation"])
+
+
+def _clip_frames(clip, idx: np.ndarray) -> dict:
+    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
+            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": clip.left_hand_pose[idx],
+            "body/right_hand_pose": clip.right_hand_pose[idx], "object/rotation": clip.object_rotation[idx],
+            "object/translation": clip.object_translation[idx]}
+
+
+def _fit_about_vertical(ours: tuple, truth: tuple) -> tuple[float, float, float]:
+    """Least-squares turn about +y and shift taking ours onto truth: (body, object) largest
+    vertex errors (m) and the turn (deg)."""
+    a = np.concatenate([x.reshape(-1, 3) for x in ours])
+    b = np.concatenate([x.reshape(-1, 3) for x in truth])
+    h = (a - a.mean(0)).T @ (b - b.mean(0))
+    angle = np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2])
+    rot = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
+    shift = b.mean(0) - rot @ a.mean(0)
+    errors = [float(np.linalg.norm(x @ rot.T + shift - y, axis=-1).max()) for x, y in zip(ours, truth, strict=True)]
+    return errors[0], errors[1], float(np.degrees(angle))
+
+
+@pytest.fixture(scope="session")
+def release(tmp_path_factory, body_models_root):
+    """The SYNTHETIC IMHD release of the fixture clips: (root, clips, written, meshes)."""
+    from pipeline.synth.motions import fixture_clips
+
+    clips = [spec.sample(FPS, body_models_root) for spec in fixture_clips("imhd")]
+    meshes = {c.object_name: object_mesh("imhd", c.object_name) for c in clips}
+    root = tmp_path_factory.mktemp("imhd-release") / "imhd"
+    written = write_source("imhd", clips, meshes, body_models_root, root)
+    return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
+
+
+def _part(name: str) -> tuple[str, int, int]:
+    """(native sequence '<date>/<segment>/<sequence>', start, end) of a part's name."""
+    folder, _, stem = name.rpartition("/")
+    _, _, start, end = stem.split("_")
+    return folder, int(start), int(end)
+
+
+def test_release_matches_synthetic_truth(release, body_models_root, hands):
+    root, clips, written, meshes = release
+    templates = ADAPTER.objects(root)
+    items = ADAPTER.items(root)
+    assert len(items) > len(written)  # long clips come in several parts
+    worst, axes = 0.0, set()
+    for item in items:
+        (seq,) = ADAPTER.read(root, item, hands)
+        folder, start, end = _part(seq.name)
+        w = written[folder]
+        clip = clips[w.clip]
+        assert (seq.object, seq.gender, seq.body_model, seq.fps, seq.n_frames) == (
+            clip.object_name, "neutral", "smplh", FPS, end + 1 - start)
+        native_up = np.asarray(w.world_to_native)[:3, :3] @ [0.0, 1.0, 0.0]
+        assert np.allclose(AXES[seq.extra["up_axis"]], native_up, atol=1e-9), (seq.extra, native_up)
+        axes.add(seq.extra["up_axis"])
+        idx = np.arange(0, seq.n_frames, STRIDE)
+        ours = _posed({k: v[idx] for k, v in seq.frames.items()}, seq.betas, body_models_root,
+                      templates[seq.object].vertices, np.asarray(seq.extra["world_to_yup"]))
+        truth = _posed(_clip_frames(clip, np.asarray(w.frames)[start + idx]), clip.betas, body_models_root,
+                       np.asarray(meshes[clip.object_name].vertices), np.eye(3))
+        body_err, obj_err, turn = _fit_about_vertical(ours, truth)
+        print(f"[imhd] {item}: {seq.n_frames} frames, up {seq.extra['up_axis']} (cos "
+              f"{seq.extra['up_cosine']:.3f}), body {body_err * 1e3:.4f} mm, object {obj_err * 1e3:.4f} mm, "
+              f"turn {turn:.1f} deg")
+        worst = max(worst, body_err, obj_err)
+    print(f"[imhd] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f} up_axes={sorted(axes)}")
+    assert worst < TOLERANCE_M
+    assert len(axes) > 1  # the fixture's dates differ in their up axis
+
+
+def test_fixed_up_axis_option(release, hands):
+    root = release[0]
+    adapter = IMHDAdapter.with_options({"up_axis": "+z"})
+    np.testing.assert_array_equal(adapter.world_to_yup, [[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+    (seq,) = adapter.read(root, ADAPTER.items(root)[0], hands)
+    assert seq.extra["up_axis"] == "+z"
+    np.testing.assert_array_equal(ADAPTER.world_to_yup, np.eye(3))  # auto: per sequence
+    with pytest.raises(ValueError, match="sources.imhd.options.up_axis"):
+        IMHDAdapter.with_options({"up_axis": "up"})
+
+
+def _gt(root: Path, item: str) -> dict:
+    return load_pickle(root / item)
+
+
+def _put(root: Path, rel: str, data) -> str:
+    path = root / rel
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(pickle.dumps(data, protocol=4))
+    return rel
+
+
+def test_tilted_body_is_rejected_in_auto_mode(release, hands, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "imhd")
+    item = ADAPTER.items(root)[0]
+    data = _gt(root, item)
+    tilt = Rotation.from_rotvec([np.pi / 4, 0.0, 0.0]) * Rotation.from_rotvec(data["smplPose"][:, :3])
+    data["smplPose"][:, :3] = tilt.as_rotvec()
+    _put(root, item, data)
+    with pytest.raises(SourceError) as err:
+        ADAPTER.read(root, item, hands)
+    assert err.value.field == "smplPose" and "up_axis" in str(err.value)
+    (seq,) = IMHDAdapter.with_options({"up_axis": "+y"}).read(root, item, hands)
+    assert np.isnan(seq.extra["up_cosine"])
+
+
+def test_bat_segments_use_the_baseball_template(release, hands, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "imhd")
+    item = ADAPTER.items(root)[0]
+    date = Path(item).parts[1]
+    obj = Path(item).parts[2].split("_")[2]
+    shutil.copytree(root / "object_templates" / obj, root / "object_templates" / "baseball")
+    rel = _put(root, f"ground_truth/{date}/{date}_xy_bat/swing1/gt_0_0_9.pkl",
+               {k: v[:10] for k, v in _gt(root, item).items()})
+    (seq,) = ADAPTER.read(root, rel, hands)
+    assert (seq.object, seq.subject) == ("baseball", "xy")
+
+
+# ------------------------------------------------------------------ bad input
+
+
+class _Payload:
+    """Unpickling this would run ``touch <target>``."""
+
+    def __init__(self, target: Path):
+        self.target = str(target)
+
+    def __reduce__(self):
+        import os
+
+        return os.system, (f"touch {self.target}",)
+
+
+def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[str, tuple[str, str]]]:
+    """A copy of the release plus one broken sequence per case: item -> (file part, field)."""
+    root = shutil.copytree(release[0], tmp_path / "imhd")
+    item = ADAPTER.items(root)[0]
+    date, segment = Path(item).parts[1:3]
+    good = _gt(root, item)
+    cases: dict[str, tuple[str, str]] = {}
+
+    def add(k: int, data, field: str, segment: str = segment, stem: str = "gt_0_0_9") -> None:
+        rel = f"ground_truth/{date}/{segment}/9{k}/{stem}.pkl"
+        _put(root, rel, data)
+        cases[rel] = (rel, field)
+
+    short = {key: v[:10] for key, v in good.items()}
+    add(0, {k: v for k, v in short.items() if k != "smplTrans"}, "smplTrans")
+    add(1, short | {"smplHandPose": short["smplHandPose"][:, :80]}, "smplHandPose")
+    nan = short["objectRot"].copy()
+    nan[4, 2] = np.nan
+    add(2, short | {"objectRot": nan}, "objectRot")
+    add(3, {key: v[:1] for key, v in short.items()}, "smplPose")
+    add(4, short | {"smplPose": short["smplPose"][:, :60]}, "smplPose")
+    add(5, short, "object", segment="sub01_09_lamp")
+    add(6, [1, 2, 3], "file")
+    add(7, {"smplPose": _Payload(pwned)}, "pickle")
+    add(8, short, "file")
+    path = root / f"ground_truth/{date}/{segment}/98/gt_0_0_9.pkl"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    rel = _put(root, f"ground_truth/{date}/gt_0_0_9.pkl", short)
+    cases[rel] = (rel, "path")
+    return root, cases
+
+
+def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
+    pwned = tmp_path / "pwned"
+    root, cases = _broken_release(release, tmp_path, pwned)
+    run = run_ingest("imhd", root, on_error="skip")
+    assert run.exit_code == 0, run.output
+    rejects = {r["item"]: r for r in run.reader().rejects().to_pylist()}
+    for item, (file, field) in cases.items():
+        row = rejects[item]
+        print(f"[imhd] rejected {item}: {row['reason']}")
+        assert file in row["file"] and row["field"] == field, row
+        assert file in row["reason"] and f"'{field}'" in row["reason"] and "expected" in row["reason"]
+    manifest = run.reader().manifest()
+    assert manifest.n_input == manifest.n_sequences + manifest.n_rejected
+    assert manifest.n_rejected == len(cases)
+    assert len(run.reader().seq_ids) == len(ADAPTER.items(release[0]))
+    assert not pwned.exists()
+
+
+def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "imhd")
+    item = ADAPTER.items(root)[0]
+    data = _gt(root, item)
+    _put(root, item, data | {"smplHandPose": data["smplHandPose"][:, :80]})
+    run = run_ingest("imhd", root, on_error="fail")
+    assert run.exit_code == 1
+    message = " ".join(run.output.split())
+    assert f"{Path(item).name}: field 'smplHandPose': expected shape (" in message and "90), found" in message
+
+
+def test_malicious_pickle_is_refused_and_never_runs(release, hands, tmp_path):
+    root = shutil.copytree(release[0], tmp_path / "imhd")
+    item = ADAPTER.items(root)[0]
+    pwned = tmp_path / "pwned"
+    _put(root, item, {"smplPose": _Payload(pwned)})
+    with pytest.raises(SourceError) as err:
+        ADAPTER.read(root, item, hands)
+    assert err.value.field == "pickle" and "system" in str(err.value)
+    assert not pwned.exists()
