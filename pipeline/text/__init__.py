@@ -1,0 +1,7 @@
+"""Text annotations and action labels.
+
+``annotations`` reads human annotation files; ``labels`` holds the action vocabulary and
+the verb rule; ``offline`` (embeddings + rule) and ``llm`` (an OpenAI-compatible endpoint
+through ``chat`` and ``cache``) are the backends, built from ``config.AnnotateParams`` by
+``backends.make_annotator``; ``records`` is what they return.
+"""

@@ -1,0 +1,157 @@
+"""The action vocabulary and the keyword rule: the label of a text's first known verb.
+
+The verbs of a text are its HumanML3D ``VERB`` tokens (already lemmas) when it has them;
+otherwise its words, lemmatised by suffix stripping, except those right after a determiner
+or possessive (so "with his right hand" does not read as the verb "hand"). The first verb
+the rule table knows decides the label; verbs it does not know are passed over.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+# The paper's 15 action labels, in its order (supplementary, "Text and Action Annotation").
+ACTION_LABELS: tuple[str, ...] = ("Carry", "Sit", "Swing", "Exercise", "Rotate", "Move", "Hold", "Drink",
+                                  "Eat", "Play", "Adjust", "Lift", "Kick", "Pass", "Manipulate")
+DATA_DIR = Path(__file__).parent / "data"
+VERB_RULES_FILE = DATA_DIR / "verb_rules.json"
+
+_WORD = re.compile(r"[A-Za-z]+(?:'[A-Za-z]+)?")
+_NOT_AFTER = frozenset({"a", "an", "the", "his", "her", "their", "its", "my", "your", "our", "one",
+                        "right", "left", "both", "each", "this", "that", "other"})
+# Words that may follow the verb in a simplified sentence ("sits on", "picks up").
+PARTICLES = frozenset({"on", "onto", "up", "down", "over", "off", "out", "into", "around", "with"})
+_IRREGULAR_3RD = {"be": "is", "have": "has", "do": "does", "go": "goes"}
+
+
+def check_labels(labels: Sequence[str]) -> tuple[str, ...]:
+    """The labels as a tuple; raises on an empty list, duplicates or blank names."""
+    labels = tuple(labels)
+    if not labels:
+        raise ValueError("labels: expected at least one action label, found none")
+    blank = [x for x in labels if not isinstance(x, str) or not x.strip()]
+    if blank:
+        raise ValueError(f"labels: expected non-empty names, found {blank}")
+    seen = {x.casefold() for x in labels}
+    if len(seen) != len(labels):
+        raise ValueError(f"labels: expected unique names (case-insensitive), found {list(labels)}")
+    return labels
+
+
+@cache
+def _rule_table(path: str) -> dict[str, str]:
+    raw = json.loads(Path(path).read_text(encoding="utf-8"))
+    table: dict[str, str] = {}
+    for label, verbs in raw.items():
+        if label.startswith("_"):
+            continue
+        for verb in verbs:
+            if verb in table and table[verb] != label:
+                raise ValueError(f"{path}: verb {verb!r} maps to both {table[verb]!r} and {label!r}")
+            table[verb] = label
+    return table
+
+
+def load_verb_rules(path: str | Path = VERB_RULES_FILE) -> dict[str, str]:
+    """verb lemma -> label from a JSON file ``{label: [lemma, ...]}`` (keys starting '_' are notes)."""
+    return dict(_rule_table(str(path)))
+
+
+def lemma_candidates(word: str) -> list[str]:
+    """Possible lemmas of an English verb form by suffix stripping, most literal first."""
+    w = word.lower()
+    out = [w]
+    if w.endswith("ing") and len(w) > 4:
+        stem = w[:-3]
+        out += [stem, stem + "e"]
+        if len(stem) > 2 and stem[-1] == stem[-2]:
+            out.append(stem[:-1])  # sitting -> sit
+    if w.endswith("ied") and len(w) > 4:
+        out.append(w[:-3] + "y")
+    elif w.endswith("ed") and len(w) > 3:
+        stem = w[:-2]
+        out += [stem, w[:-1]]
+        if len(stem) > 2 and stem[-1] == stem[-2]:
+            out.append(stem[:-1])
+    if w.endswith("ies") and len(w) > 4:
+        out.append(w[:-3] + "y")
+    elif w.endswith("es") and len(w) > 3:
+        out += [w[:-2], w[:-1]]
+    elif w.endswith("s") and not w.endswith("ss") and len(w) > 2:
+        out.append(w[:-1])
+    return list(dict.fromkeys(out))
+
+
+@dataclass(frozen=True)
+class Verb:
+    lemma: str
+    particle: str = ""  # "on" in "sits on"; "" when none follows
+
+
+def verbs(text: str, tokens: Sequence[tuple[str, str]] = (), known: Mapping[str, str] | None = None) -> list[Verb]:
+    """The verbs of a text in order: its ``VERB`` tokens when tagged, else its words.
+
+    Untagged words become verbs only when ``known`` (a rule table) has one of their
+    `lemma_candidates`; each is returned as that lemma.
+    """
+    if tokens:
+        out = []
+        for i, (word, pos) in enumerate(tokens):
+            if pos == "VERB":
+                nxt = tokens[i + 1][0].lower() if i + 1 < len(tokens) else ""
+                out.append(Verb(word.lower(), nxt if nxt in PARTICLES else ""))
+        return out
+    words = _WORD.findall(text)
+    out = []
+    for i, word in enumerate(words):
+        if i and words[i - 1].lower() in _NOT_AFTER:
+            continue
+        lemma = next((c for c in lemma_candidates(word) if known is not None and c in known), None)
+        if lemma is not None:
+            nxt = words[i + 1].lower() if i + 1 < len(words) else ""
+            out.append(Verb(lemma, nxt if nxt in PARTICLES else ""))
+    return out
+
+
+def rule_verb(text: str, tokens: Sequence[tuple[str, str]] = (), labels: Sequence[str] = ACTION_LABELS,
+              rules: Mapping[str, str] | None = None) -> tuple[Verb, str] | None:
+    """(verb, label) of the first verb whose rule gives a label in ``labels``; None if none does."""
+    rules = load_verb_rules() if rules is None else rules
+    allowed = {x.casefold(): x for x in labels}
+    for verb in verbs(text, tokens, rules):
+        label = rules.get(verb.lemma)
+        if label is not None and label.casefold() in allowed:
+            return verb, allowed[label.casefold()]
+    return None
+
+
+def rule_label(text: str, tokens: Sequence[tuple[str, str]] = (), labels: Sequence[str] = ACTION_LABELS,
+               rules: Mapping[str, str] | None = None) -> str | None:
+    """The keyword rule: the label of the text's first verb the rule table knows, or None."""
+    hit = rule_verb(text, tokens, labels, rules)
+    return None if hit is None else hit[1]
+
+
+def third_person(lemma: str) -> str:
+    """'carry' -> 'carries', 'push' -> 'pushes', 'sit' -> 'sits'."""
+    if lemma in _IRREGULAR_3RD:
+        return _IRREGULAR_3RD[lemma]
+    if lemma.endswith("y") and len(lemma) > 1 and lemma[-2] not in "aeiou":
+        return lemma[:-1] + "ies"
+    if lemma.endswith(("s", "sh", "ch", "x", "z", "o")):
+        return lemma + "es"
+    return lemma + "s"
+
+
+def simple_sentence(verb: Verb, object_name: str | None) -> str:
+    """'A person <verb>s [particle] the <object>.' (the paper's action-to-text template)."""
+    words = ["A person", third_person(verb.lemma)]
+    if verb.particle:
+        words.append(verb.particle)
+    words.append(f"the {object_name}" if object_name else "the object")
+    return " ".join(words) + "."

@@ -1,0 +1,126 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pipeline.text.annotations import (
+    AnnotationIssue,
+    TextRecord,
+    clip_name,
+    parse_line,
+    read_file,
+    read_folder,
+)
+
+
+def test_humanml3d_line_keeps_text_and_tokens():
+    line = "A person lifts a box.#a/DET person/NOUN lift/VERB a/DET box/NOUN#0.0#0.0"
+    rec = parse_line(line, "humanml3d", "f.txt", 3)
+    assert isinstance(rec, TextRecord)
+    assert rec.text == "A person lifts a box."
+    assert rec.tokens[2] == ("lift", "VERB")
+    assert (rec.start, rec.end, rec.whole, rec.file, rec.line) == (0.0, 0.0, True, "f.txt", 3)
+
+
+def test_text_holding_a_hash_is_kept_whole():
+    rec = parse_line("Box #3 is lifted#2.0#4.5", "interact", "a.csv", 1)
+    assert isinstance(rec, TextRecord)
+    assert (rec.text, rec.start, rec.end, rec.tokens) == ("Box #3 is lifted", 2.0, 4.5, ())
+
+
+@pytest.mark.parametrize(("line", "fmt", "reason"), [
+    ("no separator at all", "interact", "no '#'"),
+    ("", "interact", "empty line"),
+    ("text#1.0", "interact", "expected 3"),
+    ("caption#tok/NOUN#0.0", "humanml3d", "expected 4"),
+    ("  #1.0#2.0", "interact", "empty text"),
+    ("walks#3.0#2.0", "interact", "not after start"),
+    ("walks#2.0#2.0", "interact", "not after start"),
+    ("walks#-1.0#2.0", "interact", "negative"),
+    ("walks#0.0#0.0S", "interact", "not a number"),
+    ("walks#0.0#nan", "interact", "not finite"),
+    ("walks#1.0#20.0", "interact", "outside the sequence"),
+])
+def test_malformed_lines_are_issues_naming_file_and_line(line, fmt, reason):
+    issue = parse_line(line, fmt, "clip.csv", 7, duration=10.0)
+    assert isinstance(issue, AnnotationIssue)
+    assert (issue.file, issue.line) == ("clip.csv", 7)
+    assert reason in issue.reason
+    assert str(issue).startswith("clip.csv:7: ")
+
+
+def test_range_within_tolerance_of_the_end_is_kept():
+    rec = parse_line("walks#1.0#10.02", "interact", "a", 1, duration=10.0)
+    assert isinstance(rec, TextRecord) and rec.end == 10.02
+
+
+def test_file_keeps_every_good_line_and_reports_the_rest(tmp_path: Path):
+    lines = ["A person sits.#a/DET person/NOUN sit/VERB#0.0#0.0",
+             "##0.0#0.0",
+             "Caf\u00e9 \u2014 someone waves.  #someone/PRON wave/VERB#1.0#2.5",
+             "broken line"]
+    path = tmp_path / "Date01_Sub01_stool_3.txt"
+    path.write_bytes(("\r\n".join(lines)).encode("utf-8"))  # CRLF, no final newline
+    got = read_file(path, "humanml3d")
+    assert got.n_lines == len(lines)
+    assert [r.line for r in got.records] == [1, 3]
+    assert [r.text for r in got.records] == [lines[0].split("#")[0], lines[2].split("#")[0]]
+    assert [(i.line, i.reason) for i in got.issues] == [(2, "empty text"), (4, "no '#' (expected caption#tokens#start#end)")]
+    assert all(i.file == str(path) for i in got.issues)
+    assert clip_name(path) == "Date01_Sub01_stool_3"
+
+
+def test_non_utf8_file_is_an_issue(tmp_path: Path):
+    path = tmp_path / "bad.txt"
+    path.write_bytes(b"ok#0.0#0.0\n\xff\xfe#0.0#0.0\n")
+    got = read_file(path, "interact")
+    assert got.records == [] and got.issues[0].line == 2 and "UTF-8" in got.issues[0].reason
+
+
+def test_folder_checks_ranges_against_given_durations(tmp_path: Path):
+    (tmp_path / "a_0.txt").write_text("x#tok/X#0.0#5.0\n")
+    (tmp_path / "b_0.txt").write_text("y#tok/X#0.0#5.0\n")
+    got = read_folder(tmp_path, durations={"a_0": 4.0})
+    assert list(got) == ["a_0", "b_0"]
+    assert len(got["a_0"].issues) == 1 and len(got["b_0"].records) == 1
+    with pytest.raises(FileNotFoundError, match="annotation folder"):
+        read_folder(tmp_path / "missing")
+
+
+def test_unknown_format_names_the_choices():
+    with pytest.raises(ValueError, match="humanml3d"):
+        parse_line("a#0#0", "csv", "f", 1)
+
+
+@pytest.mark.real
+def test_all_real_behave_texts_imported_unaltered(real_dir: Path):
+    folder = real_dir / "behave_texts"
+    if not folder.is_dir():
+        pytest.skip(f"{folder} is absent")
+    files = sorted(p for p in folder.iterdir() if p.suffix == ".txt")
+    got = read_folder(folder)
+    assert len(got) == len(files)
+    n_lines = n_records = 0
+    for path in files:
+        # An independent raw read: bytes split at b"\n", one trailing b"\r" dropped.
+        raw = path.read_bytes().split(b"\n")
+        if raw and raw[-1] == b"":
+            raw.pop()
+        raw = [ln.removesuffix(b"\r") for ln in raw]
+        ann = got[path.stem]
+        assert ann.n_lines == len(raw), path
+        by_line = {r.line: r for r in ann.records}
+        issue_lines = {i.line for i in ann.issues}
+        assert set(by_line) | issue_lines == set(range(1, len(raw) + 1)), path
+        assert not set(by_line) & issue_lines
+        for line_no, rec in by_line.items():
+            assert rec.text.encode("utf-8") == raw[line_no - 1].rsplit(b"#", 3)[0], (path, line_no)
+        n_lines += len(raw)
+        n_records += len(ann.records)
+    issues = [i for a in got.values() for i in a.issues]
+    print(f"\nBEHAVE texts: {len(files)} files, {n_lines} lines, {n_records} texts kept, "
+          f"{len(issues)} malformed lines reported:")
+    for issue in issues:
+        print(f"  {Path(issue.file).name}:{issue.line}: {issue.reason}")
+    assert n_records + len(issues) == n_lines

@@ -1,0 +1,29 @@
+from __future__ import annotations
+
+import pytest
+from pydantic import ValidationError
+
+from pipeline.text.config import AnnotateParams
+from pipeline.text.labels import ACTION_LABELS
+
+
+def test_defaults_are_offline_with_the_paper_labels():
+    p = AnnotateParams()
+    assert p.backend == "offline" and p.labels == list(ACTION_LABELS)
+    assert p.llm.fallback_offline is False and p.llm.api_key_env == "OPENAI_API_KEY"
+
+
+def test_a_key_where_its_variable_name_belongs_is_rejected_without_echo():
+    secret = "sk-live-0123456789abcdef"
+    with pytest.raises(ValidationError) as err:
+        AnnotateParams(llm={"api_key_env": secret})
+    assert "NAME of an environment variable" in str(err.value)
+    assert secret not in str(err.value)
+
+
+@pytest.mark.parametrize("bad", [{"backend": "gpt"}, {"labels": []}, {"labels": ["Hold", "hold"]},
+                                 {"llm": {"base_url": "127.0.0.1:8000"}}, {"llm": {"timeout": 0}},
+                                 {"llm": {"max_retries": -1}}, {"llm": {"api_keys": "X"}}])
+def test_bad_values_rejected(bad):
+    with pytest.raises(ValidationError):
+        AnnotateParams(**bad)
