@@ -17,15 +17,17 @@ def lowest_points(vertices: np.ndarray, up: np.ndarray = np.array([0.0, 1.0, 0.0
 
 
 def fit_ground_normal(points: np.ndarray, up: np.ndarray = np.array([0.0, 1.0, 0.0]),
-                      inlier: float = 0.01, iterations: int = 10) -> np.ndarray:
+                      inlier: float = 0.01, iterations: int = 10, min_spread: float = 0.05) -> np.ndarray:
     """Unit normal (3,) of the plane through ``points`` (N,3), oriented towards ``up``.
 
-    Iteratively re-fitted on the points within ``inlier`` m of the current plane (starting
-    from the lower half along ``up``), so frames not touching the floor do not tilt it.
-    Needs points spread in two directions (the person moved); otherwise returns ``up``.
+    Iteratively re-fitted on the points no more than ``inlier`` m above the current plane
+    (starting from all of them), so frames not touching the floor do not tilt it.
+    Needs the points spread in two directions (std >= ``min_spread`` m along the second
+    principal axis: the person moved about, or both feet touched); otherwise the plane's
+    tilt is not determined by the data and ``up`` is returned unchanged.
     """
     pts = np.asarray(points, dtype=np.float64)
-    keep = pts @ up <= np.median(pts @ up)
+    keep = np.ones(len(pts), dtype=bool)
     normal = np.asarray(up, dtype=np.float64)
     for _ in range(iterations):
         sel = pts[keep]
@@ -33,10 +35,10 @@ def fit_ground_normal(points: np.ndarray, up: np.ndarray = np.array([0.0, 1.0, 0
             break
         centred = sel - sel.mean(0)
         _, s, vt = np.linalg.svd(centred, full_matrices=False)
-        if s[1] < 1e-3 * np.sqrt(sel.shape[0]):  # points on a line: plane undetermined
+        if s[1] / np.sqrt(sel.shape[0]) < min_spread:  # points near a line: tilt undetermined
             return np.asarray(up, dtype=np.float64)
         normal = vt[2] * np.sign(vt[2] @ up)
-        new_keep = np.abs((pts - sel.mean(0)) @ normal) <= inlier
+        new_keep = (pts - sel.mean(0)) @ normal <= inlier
         if np.array_equal(new_keep, keep):
             break
         keep = new_keep
