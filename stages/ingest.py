@@ -34,13 +34,16 @@ def ingest(
         adapter = get_adapter(source, options)
     except ValueError as err:  # pydantic's ValidationError is a ValueError
         fail(f"{params_path}: sources.{source}.options: {err}", 2)
-    items = adapter.items(Path(root))
+    try:  # an unreadable index file (e.g. CHAIRS img_name.npy) stops the stage, naming it
+        items = adapter.items(Path(root))
+    except (SourceError, OSError, ValueError) as err:
+        fail(str(err))
     if not items:
         fail(f"{root}: no {source} sequences found; is sources.{source}.root the release's top folder?")
     try:
         objects = adapter.objects(Path(root))
         templates = adapter.subject_templates(Path(root))
-    except SourceError as err:
+    except (SourceError, OSError, ValueError) as err:
         fail(str(err))
     tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())))
              for item in items]

@@ -1,4 +1,5 @@
-"""What a source adapter gives the ingest stage, and the error it raises on bad input.
+"""What a source adapter gives the ingest stage, what it is given (`BodyModels`), and the
+error it raises on bad input.
 
 An adapter reads one release exactly as it lies on disk (``shared/reference/sources.md``)
 and returns `NativeSequence`s: the source's own world frame and frame rate, but already
@@ -10,11 +11,15 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import torch
 
+from pipeline.body.forward import rest_pelvis
+from pipeline.body.models import body_layer, hand_pca
 from schemas.shards import FRAME_ARRAYS
 
 BODY_OBJECT_ARRAYS = tuple(k for k in FRAME_ARRAYS if k not in ("markers", "time"))
@@ -75,8 +80,12 @@ class SourceAdapter(Protocol):
         """The input items (files, relative to root), sorted; each is read on its own."""
         ...
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
-        """All sequences in one item; raises `SourceError` on bad input."""
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
+        """All sequences in one item; raises `SourceError` on bad input.
+
+        ``models`` gives the body-model quantities a source's layout needs to reach the
+        contract's (hand PCA bases, the rest pelvis).
+        """
         ...
 
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:
@@ -87,10 +96,38 @@ class SourceAdapter(Protocol):
         ...
 
 
-class HandPCAProvider(Protocol):
-    def __call__(self, family: str, gender: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+@dataclass(frozen=True)
+class BodyModels:
+    """The body models under ``root`` (``body_models.root``), as an adapter asks for them.
+
+    Only the path is held, so it pickles into a worker process; layers are built and
+    cached there, once per process.
+    """
+
+    root: str
+
+    def hand_pca(self, family: str, gender: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(components_left (45,45), mean_left (45,), components_right, mean_right)."""
-        ...
+        return hand_pca(self.root, family, gender)
+
+    def rest_pelvis(self, family: str, gender: str, betas: np.ndarray,
+                    v_template: np.ndarray | None = None) -> np.ndarray:
+        """The pelvis joint J0 (3,) at rest for ``betas`` (k,) (and ``v_template`` (V,3)):
+        what smplx rotates the body about, so where the pelvis sits at zero ``transl``."""
+        betas = np.asarray(betas, dtype=np.float64)
+        template = None if v_template is None else np.ascontiguousarray(v_template, dtype=np.float64)
+        layer = _layer(self.root, family, gender, betas.shape[0],
+                       None if template is None else template.tobytes(),
+                       None if template is None else template.shape)
+        return rest_pelvis(layer, betas)
+
+
+@lru_cache(maxsize=8)
+def _layer(root: str, family: str, gender: str, num_betas: int, template: bytes | None,
+           template_shape: tuple[int, ...] | None):
+    # the template travels as bytes so that it can be part of the cache key
+    v_template = None if template is None else np.frombuffer(template).reshape(template_shape).copy()
+    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template, dtype=torch.float64)
 
 
 def check_array(path, name: str, value: Any, shape: tuple, *, finite: bool = True) -> np.ndarray:

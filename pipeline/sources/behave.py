@@ -11,7 +11,6 @@ fitted frame's time; frames without a fit are missing, so times can jump.
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,26 +19,25 @@ from typing import Any
 import numpy as np
 
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
     check_frames,
 )
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
+    Y_DOWN_TO_Y_UP,
     AdapterOptions,
     centred_template,
     parse_options,
+    read_json,
     read_mesh,
     read_npz,
     sequence_betas,
 )
 
 FPS = 30.0
-# OpenCV camera (y down, z forward) -> y-up: a half turn about x. The camera's tilt is
-# left for the align stage, which measures it from the data.
-Y_DOWN_TO_Y_UP = np.diag([1.0, -1.0, -1.0])
 BODY_FILE = "smpl_fit_all.npz"
 OBJECT_FILE = "object_fit_all.npz"
 SUBJECT_GENDERS = {**{f"Sub0{k}": "male" for k in range(1, 6)}, **{f"Sub0{k}": "female" for k in range(6, 9)}}
@@ -109,7 +107,7 @@ class BehaveAdapter:
             if base.is_dir() else []
         return sorted(p.relative_to(root).as_posix() for p in found)
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         folder = Path(root) / item
         name = folder.name
         body_path, obj_path = folder / BODY_FILE, folder / OBJECT_FILE
@@ -177,10 +175,7 @@ class BehaveAdapter:
         path = folder / "info.json"
         if not path.is_file():
             return {}
-        try:
-            info = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise SourceError(path, "file", "readable JSON", f"{type(exc).__name__}: {exc}") from None
+        info = read_json(path)
         if not isinstance(info, dict):
             raise SourceError(path, "file", "a JSON object", type(info).__name__)
         return info

@@ -17,31 +17,30 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from functools import lru_cache, partial
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 import torch
 
-from pipeline.body.forward import rest_pelvis as body_rest_pelvis
-from pipeline.body.models import body_layer, hand_pca
 from pipeline.geometry.rotations import euler_to_matrix
-from pipeline.io.safe_pickle import UnsafePickleError, loads
+from pipeline.io.safe_pickle import loads
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
 )
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
     AdapterOptions,
+    file_version,
     hands_from_pca,
     need,
     parse_options,
+    read_file,
     recentre_pose,
-    refused_pickle,
     require_file,
     rotation_matrices,
     sequence_betas,
@@ -93,17 +92,17 @@ class ChairsAdapter:
         folder = _array_folder(Path(root))
         if folder is None:
             return []
-        index = _image_index(str(folder / IMAGE_NAMES), *_version(folder / IMAGE_NAMES))
+        index = _image_index(str(folder / IMAGE_NAMES), *file_version(folder / IMAGE_NAMES))
         rel = (folder / IMAGE_NAMES).relative_to(root).as_posix()
         return [f"{rel}#{seq}" for seq in sorted(index)]
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         root = Path(root)
         file, _, seq = item.partition("#")
         names_path = root / file
         folder = names_path.parent
         require_file(names_path)
-        index = _image_index(str(names_path), *_version(names_path))
+        index = _image_index(str(names_path), *file_version(names_path))
         if seq not in index:
             raise SourceError(names_path, "img_name", f"images of sequence {seq!r}", "none")
         views = index[seq]
@@ -145,9 +144,9 @@ class ChairsAdapter:
                               f"{deviation:.3f} m off in sequence {seq}")
 
         gender = self.options.gender
-        pelvis = rest_pelvis(hands, gender, betas) + transl
+        pelvis = models.rest_pelvis("smplx", gender, betas) + transl
         rotation, translation = recentre_pose(*chair_pose(orient, pelvis, root_rot, root_loc), chair.mean)
-        comps_l, mean_l, comps_r, mean_r = hands("smplx", gender)
+        comps_l, mean_l, comps_r, mean_r = models.hand_pca("smplx", gender)
         no_hand = np.zeros((n, 0))
         flat = self.options.flat_hand_mean
         steps = np.diff(frame_numbers)
@@ -173,7 +172,7 @@ class ChairsAdapter:
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:
         folder = _array_folder(Path(root)) or Path(root)
         info_path = _object_info_path(Path(root), folder)
-        info = _object_info(str(info_path), *_version(info_path))
+        info = _object_info(str(info_path), *file_version(info_path))
         out = {}
         for object_id in sorted(info):
             chair = info[object_id]
@@ -211,44 +210,18 @@ def chair_pose(orient: np.ndarray, pelvis: np.ndarray, root_rotation: np.ndarray
 def read_npy(path: Path) -> Any:
     """An .npy file: plain arrays memory-mapped, pickled (object) arrays through the
     restricted unpickler, a 0-d object array as its element; else `SourceError`."""
-    require_file(path)
-    try:
-        with open(path, "rb") as f:
-            version = np.lib.format.read_magic(f)
-            header = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-            shape, _, dtype = header(f)
-            if not dtype.hasobject:
-                return np.load(path, mmap_mode="r", allow_pickle=False)
-            value = loads(f.read(), str(path))
-    except UnsafePickleError as err:
-        raise refused_pickle(path, err) from None
-    except Exception as exc:
-        raise SourceError(path, "file", "a readable .npy array", f"{type(exc).__name__}: {exc}") from None
-    if shape == () and isinstance(value, np.ndarray) and value.shape == ():
-        value = value.item()
-    return value
+    return read_file(path, ".npy array", _load_npy)
 
 
-def rest_pelvis(hands: HandPCAProvider, gender: str, betas: np.ndarray) -> np.ndarray:
-    """The SMPL-X pelvis joint (3,) at rest for ``betas`` (k,): where the posed pelvis sits
-    at zero ``transl`` whatever the orientation (smplx rotates the body about it)."""
-    return body_rest_pelvis(_body_layer(_models_root(hands), gender, betas.shape[0]), betas)
-
-
-@lru_cache(maxsize=8)
-def _body_layer(models_root: str, gender: str, num_betas: int):
-    return body_layer(models_root, "smplx", gender, num_betas=num_betas, dtype=torch.float64)
-
-
-def _models_root(hands: HandPCAProvider) -> str:
-    # ingest.read_item hands us partial(hand_pca, body_models_root); the pelvis needs that root.
-    if isinstance(hands, partial) and hands.func is hand_pca and hands.args:
-        return str(hands.args[0])
-    root = getattr(hands, "body_models_root", None)
-    if root is None:
-        raise TypeError("CHAIRS needs the body models root to place the chair at the pelvis: pass "
-                        "hands=functools.partial(hand_pca, body_models_root)")
-    return str(root)
+def _load_npy(path: Path) -> Any:
+    with open(path, "rb") as f:
+        version = np.lib.format.read_magic(f)
+        header = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = header(f)
+        if not dtype.hasobject:
+            return np.load(path, mmap_mode="r", allow_pickle=False)
+        value = loads(f.read(), str(path))
+    return value.item() if shape == () and isinstance(value, np.ndarray) and value.shape == () else value
 
 
 def _euler(angles: np.ndarray) -> np.ndarray:
@@ -273,11 +246,6 @@ def _part_deviation(chair: Chair, root_e: np.ndarray, root_loc: np.ndarray,
 
 def _natural(name: str) -> tuple:
     return (0, int(name), "") if name.isdigit() else (1, 0, name)
-
-
-def _version(path: Path) -> tuple[int, int]:
-    stat = path.stat()
-    return stat.st_mtime_ns, stat.st_size
 
 
 def _array_folder(root: Path) -> Path | None:
@@ -326,7 +294,7 @@ def _image_index(path: str, mtime_ns: int, size: int) -> dict[str, dict[str, tup
 
 def _chair(root: Path, folder: Path, object_id: int) -> Chair:
     info_path = _object_info_path(root, folder)
-    info = _object_info(str(info_path), *_version(info_path))
+    info = _object_info(str(info_path), *file_version(info_path))
     if object_id not in info:
         raise SourceError(folder / "object_id.npy", "object_id", f"a chair of {info_path.name} {sorted(info)}", object_id)
     return info[object_id]

@@ -18,9 +18,6 @@ Layout under the release root (``shared/reference/sources.md``):
 
 The world is ground-aligned and y-up (metres): ``world_to_yup`` is the identity. The
 subject is the first ``_`` token of the sequence name, the object the last.
-
-Also holds two reading helpers the OMOMO and IMHD adapters share: `load_mesh` (vertices
-exactly as an OBJ lists them) and `check_rotations`.
 """
 
 from __future__ import annotations
@@ -29,40 +26,36 @@ import io
 import tarfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import torch
 
-from pipeline.body.forward import rest_pelvis
-from pipeline.body.models import body_layer, hand_pca
-from pipeline.geometry.rotations import matrix_to_axis_angle
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
     check_frames,
 )
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
     AdapterOptions,
     centred_template,
+    check_gender,
+    check_rotations,
     hands_from_pca,
+    matrices_to_axis_angle,
     parse_options,
     positive_number,
+    read_mesh,
     read_npz,
     rotation_matrices,
     sequence_betas,
-    text,
 )
 
 FPS = 60.0
 GENDERS = ("male", "female", "neutral")
-# How far from orthonormal a rotation matrix stored in float32 may be.
-ORTHONORMAL_TOLERANCE = 1e-3
 
 
 class Options(AdapterOptions):
@@ -101,7 +94,7 @@ class HODomeAdapter:
         chosen = {**found["smplh"], **found["smplx"]} if self.options.layout == "auto" else found[self.options.layout]
         return sorted(p.relative_to(root).as_posix() for p in chosen.values())
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         root = Path(root)
         path = root / item
         name = path.stem
@@ -110,9 +103,9 @@ class HODomeAdapter:
             raise SourceError(path, "sequence name", "'<subject>_<object>' (e.g. subject01_baseball)", name)
         data = read_npz(path)
         if path.parent.name == "smplx":
-            body, betas, gender, extra = _smplx_body(path, data, hands, self.options)
+            body, betas, gender, extra = _smplx_body(path, data, models, self.options)
         else:
-            body, betas, gender, extra = _legacy_body(path, data, hands, self.options)
+            body, betas, gender, extra = _legacy_body(path, data, models, self.options)
         frame_ids = _frame_ids(path, data, body["body/transl"].shape[0], extra)
         rotation, translation, fps = _object_pose(root / "object" / f"{name}.npz", frame_ids, self.options, extra)
         gaps = bool(np.any(np.diff(frame_ids) != 1))
@@ -127,7 +120,7 @@ class HODomeAdapter:
         out: dict[str, ObjectTemplate] = {}
         for entry in sorted((Path(root) / "scaned_object").glob("*")):
             if entry.is_dir():
-                out[entry.name] = centred_template(*load_mesh(entry / f"{entry.name}_face1000.obj"))
+                out[entry.name] = centred_template(*read_mesh(entry / f"{entry.name}_face1000.obj"))
         for entry in sorted((Path(root) / "scaned_object").glob("*.tar")):
             if entry.stem not in out:
                 out[entry.stem] = centred_template(*_mesh_from_tar(entry))
@@ -135,54 +128,6 @@ class HODomeAdapter:
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}
-
-
-# -- helpers shared with the OMOMO and IMHD adapters ---------------------------------------
-
-
-def load_mesh(path: Path, file_obj: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (V,3) exactly as the file lists them (float64) and triangles (F,3) (int64).
-
-    ``maintain_order=True``: without it trimesh splits OBJ vertices at texture seams, which
-    moves the vertex mean these sources centre their templates by. ``file_obj`` reads the
-    bytes from there (an archive member) and ``path`` only names the file and its format.
-    """
-    import trimesh
-
-    if file_obj is None and not Path(path).is_file():
-        raise SourceError(path, "file", "an existing mesh file", "missing")
-    try:
-        mesh = trimesh.load(file_obj if file_obj is not None else str(path), file_type=Path(path).suffix[1:],
-                            force="mesh", process=False, maintain_order=True)
-    except Exception as exc:  # any parser failure means an unreadable mesh
-        raise SourceError(path, "mesh", "a readable triangle mesh", f"{type(exc).__name__}: {exc}") from None
-    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=np.float64)
-    faces = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=np.int64)
-    if vertices.ndim != 2 or vertices.shape[0] < 3 or faces.shape[0] < 1:
-        raise SourceError(path, "mesh", "at least 3 vertices and 1 face", f"{len(vertices)} vertices, {len(faces)} faces")
-    check_array(path, "vertices", vertices, (-1, 3))
-    return vertices, faces
-
-
-def check_rotations(path: Path | str, name: str, value: Any, n_frames: int) -> np.ndarray:
-    """(T,3,3) proper rotation matrices (orthonormal, determinant +1), else `SourceError`."""
-    rot = check_array(path, name, value, (n_frames, 3, 3))
-    error = np.abs(rot @ np.swapaxes(rot, -1, -2) - np.eye(3)).max(axis=(-1, -2))
-    det = np.linalg.det(rot)
-    bad = np.flatnonzero((error > ORTHONORMAL_TOLERANCE) | (det < 0))
-    if bad.size:
-        i = int(bad[0])
-        raise SourceError(path, name, "rotation matrices (orthonormal, determinant +1)",
-                          f"frame {i}: max |R R^T - I| = {error[i]:.3g}, det = {det[i]:.3g}")
-    return rot
-
-
-def matrices_to_axis_angle(rotation: np.ndarray) -> np.ndarray:
-    """Rotation matrices (...,3,3) -> axis-angle (...,3), float64 numpy."""
-    return matrix_to_axis_angle(torch.as_tensor(rotation, dtype=torch.float64)).numpy()
-
-
-# -- HODome bodies and objects --------------------------------------------------------------
 
 
 def _mesh_from_tar(archive: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -195,7 +140,7 @@ def _mesh_from_tar(archive: Path) -> tuple[np.ndarray, np.ndarray]:
             data = tar.extractfile(member).read()
     except (tarfile.TarError, OSError, EOFError) as exc:
         raise SourceError(archive, "file", "a readable tar archive", f"{type(exc).__name__}: {exc}") from None
-    return load_mesh(archive.with_name(wanted), io.BytesIO(data))
+    return read_mesh(archive.with_name(wanted), io.BytesIO(data))
 
 
 def _flat(value: Any) -> Any:
@@ -209,13 +154,10 @@ def _flat(value: Any) -> Any:
 def _gender(path: Path, data: Mapping) -> str:
     if "gender" not in data:
         return "neutral"  # the release is neutral throughout
-    gender = text(path, "gender", data["gender"]).strip().lower()
-    if gender not in GENDERS:
-        raise SourceError(path, "gender", f"one of {GENDERS}", gender)
-    return gender
+    return check_gender(path, "gender", data["gender"], GENDERS)
 
 
-def _smplx_body(path: Path, data: Mapping, hands: HandPCAProvider, options: Options):
+def _smplx_body(path: Path, data: Mapping, models: BodyModels, options: Options):
     transl = check_array(path, "transl", data.get("transl"), (-1, 3))
     n = transl.shape[0]
     check_frames(path, "transl", n)
@@ -226,7 +168,7 @@ def _smplx_body(path: Path, data: Mapping, hands: HandPCAProvider, options: Opti
     gender = _gender(path, data)
     left, right = pose("left_hand_pose", 45), pose("right_hand_pose", 45)
     if not options.flat_hand_mean:
-        _, mean_l, _, mean_r = hands("smplx", gender)
+        _, mean_l, _, mean_r = models.hand_pca("smplx", gender)
         left, right = left + mean_l, right + mean_r
     betas, spread = sequence_betas(path, "betas", data.get("betas"), 10, n)
     body = {
@@ -250,7 +192,7 @@ def legacy_root(rh: np.ndarray, th: np.ndarray, root_pose: np.ndarray, pelvis: n
     return orient, r_h @ pelvis + th - pelvis
 
 
-def _legacy_hands(path: Path, poses: np.ndarray, hands: HandPCAProvider, options: Options):
+def _legacy_hands(path: Path, poses: np.ndarray, models: BodyModels, options: Options):
     """Full hands (T,15,3) x 2 relative to the flat hand, and what the file held."""
     width = poses.shape[1]
     if width == 156:
@@ -258,14 +200,14 @@ def _legacy_hands(path: Path, poses: np.ndarray, hands: HandPCAProvider, options
     k = (width - 66) // 2
     if (width - 66) % 2 or not 1 <= k <= 45:
         raise SourceError(path, "poses", "width 156 (full hands) or 66 + 2k (k hand PCA components)", width)
-    comps_l, mean_l, comps_r, mean_r = hands("smplh", "neutral")
+    comps_l, mean_l, comps_r, mean_r = models.hand_pca("smplh", "neutral")
     flat = options.legacy_pca_flat_hand_mean
     left = hands_from_pca(poses[:, 66 : 66 + k], comps_l, mean_l, flat)
     right = hands_from_pca(poses[:, 66 + k :], comps_r, mean_r, flat)
     return left, right, f"pca{k}"
 
 
-def _legacy_body(path: Path, data: Mapping, hands: HandPCAProvider, options: Options):
+def _legacy_body(path: Path, data: Mapping, models: BodyModels, options: Options):
     poses = check_array(path, "poses", _flat(data.get("poses")), (-1, -1))
     n = poses.shape[0]
     check_frames(path, "poses", n)
@@ -274,8 +216,8 @@ def _legacy_body(path: Path, data: Mapping, hands: HandPCAProvider, options: Opt
     rh = check_array(path, "Rh", _flat(data.get("Rh")), (n, 3))
     th = check_array(path, "Th", _flat(data.get("Th")), (n, 3))
     betas, spread = sequence_betas(path, "betas", _flat(data.get("betas")), 16, n)
-    left, right, held = _legacy_hands(path, poses, hands, options)
-    pelvis = rest_pelvis(_smplh_layer(_models_root(path, hands), betas.shape[0]), betas)
+    left, right, held = _legacy_hands(path, poses, models, options)
+    pelvis = models.rest_pelvis("smplh", "neutral", betas)
     orient, transl = legacy_root(rh, th, poses[:, :3], pelvis)
     body = {
         "body/transl": transl, "body/global_orient": orient,
@@ -283,22 +225,6 @@ def _legacy_body(path: Path, data: Mapping, hands: HandPCAProvider, options: Opt
         "body/left_hand_pose": left, "body/right_hand_pose": right,
     }
     return body, betas, "neutral", {"layout": "smplh-legacy", "hands": held, "betas_spread": spread}
-
-
-def _models_root(path: Path, hands: HandPCAProvider) -> str:
-    # ingest.read_item passes partial(hand_pca, body_models_root); the pelvis needs that root.
-    if isinstance(hands, partial) and hands.func is hand_pca and hands.args:
-        return str(hands.args[0])
-    root = getattr(hands, "body_models_root", None)
-    if root is None:
-        raise SourceError(path, "Rh", "the body models root (legacy Rh turns about the origin; "
-                          "placing the body needs the rest pelvis)", "a hand provider without it")
-    return str(root)
-
-
-@lru_cache(maxsize=4)
-def _smplh_layer(models_root: str, num_betas: int):
-    return body_layer(models_root, "smplh", "neutral", num_betas=num_betas, dtype=torch.float64)
 
 
 def _frame_ids(path: Path, data: Mapping, n: int, extra: dict[str, Any]) -> np.ndarray:

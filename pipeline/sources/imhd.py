@@ -32,22 +32,22 @@ from pydantic import Field
 
 from pipeline.geometry.frames import rotation_between_vectors
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
     check_frames,
 )
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
     AdapterOptions,
     centred_template,
     parse_options,
+    read_mesh,
     read_pickle,
     rotation_matrices,
     sequence_betas,
 )
-from pipeline.sources.hodome import load_mesh
 
 FPS = 60.0
 GT_DIR = "ground_truth"
@@ -110,7 +110,7 @@ class IMHDAdapter:
         root = Path(root)
         return sorted(p.relative_to(root).as_posix() for p in (root / GT_DIR).rglob("gt_*.pkl"))
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         root = Path(root)
         path = root / item
         subject, obj, name = _names(root, path)
@@ -154,7 +154,7 @@ class IMHDAdapter:
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:
         out = {}
         for folder in sorted(p for p in (Path(root) / TEMPLATE_DIR).glob("*") if p.is_dir()):
-            out[folder.name] = centred_template(*load_mesh(folder / f"{folder.name}{TEMPLATE_SUFFIX}"))
+            out[folder.name] = centred_template(*read_mesh(folder / f"{folder.name}{TEMPLATE_SUFFIX}"))
         return out
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:

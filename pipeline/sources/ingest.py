@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pipeline.body.models import hand_pca
 from pipeline.sources import get_adapter
 from pipeline.sources.base import (
     BODY_OBJECT_ARRAYS,
+    BodyModels,
     NativeSequence,
     SourceError,
     check_frames,
@@ -33,8 +32,7 @@ class ReadTask:
 
 def read_item(task: ReadTask) -> list[NativeSequence]:
     adapter = get_adapter(task.source, dict(task.options))
-    hands = partial(hand_pca, task.body_models_root)
-    seqs = adapter.read(Path(task.root), task.item, hands)
+    seqs = adapter.read(Path(task.root), task.item, BodyModels(task.body_models_root))
     for seq in seqs:
         check_sequence(seq)
     return seqs

@@ -19,15 +19,15 @@ from typing import Any, Literal
 import numpy as np
 
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
     check_frames,
 )
-from pipeline.sources.behave import Y_DOWN_TO_Y_UP
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
+    Y_DOWN_TO_Y_UP,
     AdapterOptions,
     centred_template,
     hands_from_pca,
@@ -74,7 +74,7 @@ class InterCapAdapter:
     def items(self, root: Path) -> list[str]:
         return sorted(p.relative_to(root).as_posix() for p in (Path(root) / "Res").glob("*/*/*") if p.is_dir())
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         root, folder = Path(root), Path(root) / item
         subject, obj_id, segment = Path(item).parts[-3:]
         if subject not in SUBJECT_GENDERS:
@@ -98,7 +98,7 @@ class InterCapAdapter:
         # the PCA width is the release's (12); smplx takes the first n_comps components
         hand = need(path, data, "left_hand_pose")
         n_comps = int(np.shape(hand)[-1]) if np.ndim(hand) == 2 and 0 < np.shape(hand)[-1] <= 45 else 12
-        comps_l, mean_l, comps_r, mean_r = hands("smplx", gender)
+        comps_l, mean_l, comps_r, mean_r = models.hand_pca("smplx", gender)
         flat = self.options.flat_hand_mean
         left = hands_from_pca(get("left_hand_pose", n_comps), comps_l, mean_l, flat)
         right = hands_from_pca(get("right_hand_pose", n_comps), comps_r, mean_r, flat)

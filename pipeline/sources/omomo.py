@@ -24,8 +24,6 @@ whose bottom part moves relative to the top is rejected (`Options.two_part`).
 
 from __future__ import annotations
 
-import json
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -36,24 +34,28 @@ import numpy as np
 from pydantic import Field
 
 from pipeline.sources.base import (
-    HandPCAProvider,
+    BodyModels,
     NativeSequence,
     ObjectTemplate,
     SourceError,
     check_array,
     check_frames,
 )
-from pipeline.sources.grab import (
+from pipeline.sources.common import (
     Z_UP_TO_Y_UP,
     AdapterOptions,
+    check_gender,
+    check_rotations,
+    file_version,
     need,
     parse_options,
+    read_json,
+    read_mesh,
     read_pickle,
     recentre_pose,
     sequence_betas,
     text,
 )
-from pipeline.sources.hodome import check_rotations, load_mesh
 
 FPS = 30.0
 GENDERS = ("male", "female", "neutral")
@@ -98,7 +100,7 @@ class OMOMOAdapter:
                 out.append(path.name)  # unreadable: read() rejects it as one item
         return sorted(out)
 
-    def read(self, root: Path, item: str, hands: HandPCAProvider) -> list[NativeSequence]:
+    def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         root = Path(root)
         file, _, key = item.partition("#")
         path = root / file
@@ -197,9 +199,7 @@ def _body(where: str, seq: Mapping) -> tuple[dict[str, np.ndarray], np.ndarray, 
     pose = np.asarray(need(where, seq, "pose_body"))
     pose = check_array(where, "pose_body", pose.reshape(n, 63) if pose.size == n * 63 else pose, (n, 63))
     betas, _ = sequence_betas(where, "betas", need(where, seq, "betas"), 16, 1)
-    gender = text(where, "gender", need(where, seq, "gender")).strip().lower()
-    if gender not in GENDERS:
-        raise SourceError(where, "gender", f"one of {GENDERS}", gender)
+    gender = check_gender(where, "gender", need(where, seq, "gender"), GENDERS)
     flat = np.zeros((n, 15, 3))
     body = {"body/transl": transl, "body/global_orient": orient, "body/body_pose": pose.reshape(n, 21, 3),
             "body/left_hand_pose": flat, "body/right_hand_pose": flat.copy()}
@@ -237,8 +237,7 @@ def _sequences(path: Path) -> dict[str, Mapping]:
     """The file's sequences by key (as text), loaded once per process and file version."""
     if not path.is_file():
         raise SourceError(path, "file", "an existing joblib file", "missing")
-    stat = os.stat(path)
-    return _load(str(path), stat.st_mtime_ns, stat.st_size)
+    return _load(str(path), *file_version(path))
 
 
 def _stamp(paths) -> tuple:
@@ -246,8 +245,7 @@ def _stamp(paths) -> tuple:
     out = []
     for path in paths:
         if path.is_file():
-            st = path.stat()
-            out.append((path.name, st.st_mtime_ns, st.st_size))
+            out.append((path.name, *file_version(path)))
     return tuple(out)
 
 
@@ -267,11 +265,11 @@ def _mesh(root: Path, obj: str) -> tuple[np.ndarray, np.ndarray, int | None] | N
 def _mesh_cached(root: str, obj: str, stamp: tuple) -> tuple[np.ndarray, np.ndarray, int | None] | None:
     single, top, bottom = _mesh_files(Path(root), obj)
     if top.is_file() and bottom.is_file():
-        vt, ft = load_mesh(top)
-        vb, fb = load_mesh(bottom)
+        vt, ft = read_mesh(top)
+        vb, fb = read_mesh(bottom)
         return np.concatenate([vt, vb]), np.concatenate([ft, fb + vt.shape[0]]), vt.shape[0]
     if single.is_file():
-        return (*load_mesh(single), None)
+        return (*read_mesh(single), None)
     return None
 
 
@@ -315,10 +313,7 @@ def _text(root: Path, name: str) -> list[str]:
     path = root / TEXTS / f"{name}.json"
     if not path.is_file():
         return []
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SourceError(path, "file", "a JSON file {seq_name: sentence}", f"{type(exc).__name__}: {exc}") from None
+    data = read_json(path, "a JSON file {seq_name: sentence}")
     value = data.get(name) if isinstance(data, dict) else None
     values = value if isinstance(value, list) else [value]
     if value is None or not all(isinstance(v, str) for v in values):

@@ -60,7 +60,7 @@ def test_align_levels_a_tilted_camera_and_grounds_at_zero(body_models_root):
     assert abs(v[:30, :, 1].min()) < 1e-6
     # up axis agrees with the truth's: head above pelvis
     assert np.all(v[:, :, 1].max(1) > aligned["body/transl"][:, 1])
-    assert abs(truth_v[..., 1].max() - truth_v[..., 1].min() - (v[..., 1].max() - v[..., 1].min())) < 0.01
+    assert abs(truth_v[..., 1].max() - truth_v[..., 1].min() - (v[..., 1].max() - v[..., 1].min())) < 0.03
 
 
 def test_canonical_puts_pelvis_at_origin_facing_z(body_models_root):

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
 from pipeline.body.models import body_layer, hand_pca
-from pipeline.sources.base import NativeSequence
+from pipeline.sources.base import BodyModels, NativeSequence
 from pipeline.store import StageReader
 from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import chairs as synth_chairs
@@ -49,9 +49,9 @@ def body_models_root(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def hands(body_models_root):
-    """The hand PCA provider the ingest stage hands to ``adapter.read``."""
-    return partial(hand_pca, str(body_models_root))
+def body_models(body_models_root) -> BodyModels:
+    """The body models the ingest stage gives ``adapter.read``."""
+    return BodyModels(str(body_models_root))
 
 
 _LAYERS: dict[tuple, torch.nn.Module] = {}
@@ -181,14 +181,14 @@ def pca_span_hands(clip: SynthClip, frames, root: Path, n_comps: int) -> tuple[n
     return out[0], out[1]
 
 
-def compare_with_truth(fixture: NativeFixture, adapter, hands, root: Path, truth_hands=None) -> list[tuple[str, Fit]]:
+def compare_with_truth(fixture: NativeFixture, adapter, body_models: BodyModels, root: Path, truth_hands=None) -> list[tuple[str, Fit]]:
     """Read every item of a fixture, pose it and fit it onto the clip's truth (yaw-only for
     fixed-world sources, free rotation for camera sources). ``truth_hands(clip, written, seq)``
     may give the hands the truth is posed with (for layouts that cannot carry the clip's)."""
     objects, subjects = adapter.objects(fixture.root), adapter.subject_templates(fixture.root)
     fits = []
     for item in adapter.items(fixture.root):
-        (seq,) = adapter.read(fixture.root, item, hands)
+        (seq,) = adapter.read(fixture.root, item, body_models)
         clip, written = fixture.clip_of(item)
         assert seq.n_frames == len(written.frames), (item, seq.n_frames, len(written.frames))
         ours = adapter_vertices(seq, adapter.world_to_yup, root, objects[seq.object].vertices,

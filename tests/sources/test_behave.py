@@ -57,29 +57,29 @@ def test_simplified_mesh_names(tmp_path):
     assert simplified_mesh(tmp_path, "backpack").name == "backpack_f1000.ply"
 
 
-def test_matches_synthetic_truth(fixture, hands, body_models_root):
+def test_matches_synthetic_truth(fixture, body_models, body_models_root):
     adapter = get_adapter(SOURCE)
     items = adapter.items(fixture.root)
     assert items == sorted(items) and len(items) == len(fixture.clips)
     for item in items:
-        (seq,) = adapter.read(fixture.root, item, hands)
+        (seq,) = adapter.read(fixture.root, item, body_models)
         clip, written = fixture.clip_of(item)
         assert (seq.gender, seq.body_model, seq.fps, seq.object) == (clip.gender, "smplh", 30.0, clip.object_name)
         # dropped frames show as gaps in the times, on the 30 fps grid of the clip's frames
         np.testing.assert_allclose(seq.frame_times - seq.frame_times[0],
                                    (np.asarray(written.frames) - written.frames[0]) / 30.0, atol=1e-9)
-    for item, fit in compare_with_truth(fixture, adapter, hands, body_models_root):
+    for item, fit in compare_with_truth(fixture, adapter, body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
 @pytest.mark.slow
-def test_matches_motion_library_truth(native_fixture, hands, body_models_root):
+def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
     fixture = native_fixture(SOURCE, library=True)
-    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), hands, body_models_root):
+    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
-def test_layout_without_sequences_folder(fixture, hands, tmp_path):
+def test_layout_without_sequences_folder(fixture, body_models, tmp_path):
     """Sequence folders straight under the root (as the tarball unpacks) read the same."""
     flat = tmp_path / "flat"
     shutil.copytree(fixture.root / "sequences", flat)
@@ -87,8 +87,8 @@ def test_layout_without_sequences_folder(fixture, hands, tmp_path):
     adapter = get_adapter(SOURCE)
     nested = adapter.items(fixture.root)
     assert adapter.items(flat) == [i.split("/", 1)[1] for i in nested]
-    (a,) = adapter.read(flat, adapter.items(flat)[0], hands)
-    (b,) = adapter.read(fixture.root, nested[0], hands)
+    (a,) = adapter.read(flat, adapter.items(flat)[0], body_models)
+    (b,) = adapter.read(fixture.root, nested[0], body_models)
     np.testing.assert_array_equal(a.frames["body/transl"], b.frames["body/transl"])
     assert (a.extra["layout"], b.extra["layout"]) == (a.name, "sequences")
 
@@ -218,18 +218,18 @@ def broken(fixture, tmp_path):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_item_names_file_and_field(broken, case, hands):
+def test_bad_item_names_file_and_field(broken, case, body_models):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, bad[case], hands)
+        get_adapter(SOURCE).read(root, bad[case], body_models)
     assert_source_error(err, CASES[case][1], CASES[case][2])
 
 
-def test_unreadable_info_json_is_named(broken, hands):
+def test_unreadable_info_json_is_named(broken, body_models):
     root, good, _ = broken
     (root / good[0] / "info.json").write_text("{not json")
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, good[0], hands)
+        get_adapter(SOURCE).read(root, good[0], body_models)
     assert_source_error(err, "info.json", "file")
 
 
@@ -252,14 +252,14 @@ def test_stage_fail_stops_with_the_message(broken, run_ingest):
     assert run.exit_code == 1 and "expected" in run.output, run.output
 
 
-def test_info_json_wins_over_the_name(fixture, hands, tmp_path):
+def test_info_json_wins_over_the_name(fixture, body_models, tmp_path):
     root = copy_tree(fixture.root, tmp_path / "behave")
     item = get_adapter(SOURCE).items(root)[0]
     (root / item / "info.json").write_text(json.dumps({"gender": "female", "cat": "boxsmall"}))
-    (seq,) = BehaveAdapter().read(root, item, hands)
+    (seq,) = BehaveAdapter().read(root, item, body_models)
     assert (seq.gender, seq.object, seq.extra["gender_from"], seq.extra["object_from"]) == \
         ("female", "boxsmall", "info.json", "info.json")
     (root / item / "info.json").unlink()
-    (seq,) = BehaveAdapter.with_options({"snap_frame_times": False}).read(root, item, hands)
+    (seq,) = BehaveAdapter.with_options({"snap_frame_times": False}).read(root, item, body_models)
     assert (seq.extra["gender_from"], seq.extra["object_from"], seq.extra["frame_times_snapped"]) == \
         ("subject id", "sequence name", False)

@@ -44,35 +44,35 @@ def _adapter_hands(clip, written, seq):
     return seq.frames["body/left_hand_pose"], seq.frames["body/right_hand_pose"]
 
 
-def test_matches_synthetic_truth(fixture, hands, body_models_root):
+def test_matches_synthetic_truth(fixture, body_models, body_models_root):
     adapter = ADAPTER
     items = adapter.items(fixture.root)
     assert items == sorted(items) and len(items) == len(fixture.clips)
     assert all(i.startswith(f"{DATA.as_posix()}/img_name.npy#") for i in items)
     for item in items:
-        (seq,) = adapter.read(fixture.root, item, hands)
+        (seq,) = adapter.read(fixture.root, item, body_models)
         clip, _ = fixture.clip_of(item)
         assert (seq.gender, seq.body_model, seq.fps, seq.object) == (CHAIRS_GENDER, "smplx", 10.0, clip.object_name)
         assert seq.frame_times is None and seq.extra["part_deviation_m"] < 1e-5
-    fits = compare_with_truth(fixture, adapter, hands, body_models_root, _adapter_hands)
+    fits = compare_with_truth(fixture, adapter, body_models, body_models_root, _adapter_hands)
     for item, fit in fits:
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
         assert fit.tilt_deg < 45, "the +y camera frame is roughly upright (align removes the tilt)"
 
 
 @pytest.mark.slow
-def test_matches_motion_library_truth(native_fixture, hands, body_models_root):
+def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
     fixture = native_fixture(SOURCE, library=True)
-    for item, fit in compare_with_truth(fixture, ADAPTER, hands, body_models_root, _adapter_hands):
+    for item, fit in compare_with_truth(fixture, ADAPTER, body_models, body_models_root, _adapter_hands):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
-def test_hands_rest_at_the_mean_unless_flat(fixture, hands):
+def test_hands_rest_at_the_mean_unless_flat(fixture, body_models):
     item = ADAPTER.items(fixture.root)[0]
-    (mean,) = ADAPTER.read(fixture.root, item, hands)
+    (mean,) = ADAPTER.read(fixture.root, item, body_models)
     (flat,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "flat_hand_mean": True}).read(
-        fixture.root, item, hands)
-    _, mean_l, _, _ = hands("smplx", CHAIRS_GENDER)
+        fixture.root, item, body_models)
+    _, mean_l, _, _ = body_models.hand_pca("smplx", CHAIRS_GENDER)
     np.testing.assert_allclose(mean.frames["body/left_hand_pose"][0].ravel(), mean_l)
     assert not flat.frames["body/left_hand_pose"].any()
 
@@ -128,17 +128,17 @@ def _seq(item: str) -> str:
     return item.split("#")[1]
 
 
-def test_view_choice_and_frame_gaps(fixture, hands, tmp_path):
+def test_view_choice_and_frame_gaps(fixture, body_models, tmp_path):
     root = copy_tree(fixture.root, tmp_path / "chairs")
     adapter = ADAPTER
     first = _seq(adapter.items(root)[0])
     _add_sequence(root, first, first, view="7", edit=lambda p: {**p, "human_transl": p["human_transl"] + 1.0})
     gap = _add_sequence(root, first, "0999", edit=lambda p: {k: np.delete(v, 3, axis=0) for k, v in p.items()})
-    (low,) = adapter.read(root, adapter.items(root)[0], hands)
-    (seven,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "view": "7"}).read(root, adapter.items(root)[0], hands)
+    (low,) = adapter.read(root, adapter.items(root)[0], body_models)
+    (seven,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "view": "7"}).read(root, adapter.items(root)[0], body_models)
     assert (low.extra["view"], seven.extra["view"], low.extra["views"]) == ("1", "7", ["1", "7"])
     np.testing.assert_allclose(seven.frames["body/transl"] - low.frames["body/transl"], 1.0, atol=1e-6)
-    (gapped,) = adapter.read(root, gap, hands)
+    (gapped,) = adapter.read(root, gap, body_models)
     step = np.diff(gapped.frame_times)
     np.testing.assert_allclose(step, np.where(np.arange(step.size) == 2, 0.2, 0.1), atol=1e-12)
     report(SOURCE, views=low.extra["views"], gap_times=gapped.frame_times[:5].round(3).tolist())
@@ -192,16 +192,16 @@ def broken(fixture, tmp_path):
 
 
 @pytest.mark.parametrize("case", sorted(SEQUENCE_CASES))
-def test_bad_sequence_names_file_and_field(broken, case, hands):
+def test_bad_sequence_names_file_and_field(broken, case, body_models):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, bad[case], hands)
+        ADAPTER.read(root, bad[case], body_models)
     assert_source_error(err, SEQUENCE_CASES[case][1], SEQUENCE_CASES[case][2])
 
 
-def test_articulated_chair_kept_without_the_check(broken, hands):
+def test_articulated_chair_kept_without_the_check(broken, body_models):
     root, _, bad = broken
-    (seq,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "rigid_tolerance_m": None}).read(root, bad["articulated"], hands)
+    (seq,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "rigid_tolerance_m": None}).read(root, bad["articulated"], body_models)
     assert seq.extra["part_deviation_m"] > 0.01
 
 
@@ -234,17 +234,30 @@ FILE_CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(FILE_CASES))
-def test_bad_file_rejects_every_sequence(fixture, case, hands, run_ingest, tmp_path):
+def test_bad_file_rejects_every_sequence(fixture, case, body_models, run_ingest, tmp_path):
     root = copy_tree(fixture.root, tmp_path / "chairs")
     items = ADAPTER.items(root)
     edit, file, field = FILE_CASES[case]
     edit(root, tmp_path)
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, items[0], hands)
+        ADAPTER.read(root, items[0], body_models)
     assert_source_error(err, file, field)
     run = run_ingest(SOURCE, root, on_error="skip")
     assert run.exit_code == 0, run.output
     assert check_counts(run) == (len(items), 0, len(items))
+
+
+def test_corrupt_image_index_stops_the_stage(fixture, run_ingest, tmp_path):
+    """img_name.npy indexes every sequence: unreadable, the stage stops with a message naming
+    it (exit 1, no traceback) instead of crashing while listing the items."""
+    root = copy_tree(fixture.root, tmp_path / "chairs")
+    truncate(root / DATA / "img_name.npy", 0.3)
+    with pytest.raises(SourceError) as err:
+        ADAPTER.items(root)
+    assert_source_error(err, "img_name.npy", "file")
+    run = run_ingest(SOURCE, root)
+    assert run.exit_code == 1 and "img_name.npy" in run.output and "expected" in run.output, run.output
+    assert "Traceback" not in run.output, run.output
 
 
 def _write_info(root: Path, value) -> None:

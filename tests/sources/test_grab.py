@@ -10,7 +10,8 @@ import pytest
 from pipeline.io.safe_pickle import load_npz
 from pipeline.sources import get_adapter
 from pipeline.sources.base import SourceError
-from pipeline.sources.grab import Z_UP_TO_Y_UP, GrabAdapter, Options
+from pipeline.sources.common import Z_UP_TO_Y_UP
+from pipeline.sources.grab import GrabAdapter, Options
 from tests.sources.conftest import (
     TOLERANCE_M,
     Payload,
@@ -39,23 +40,23 @@ def test_world_to_yup_takes_z_to_y():
     assert np.linalg.det(Z_UP_TO_Y_UP) == pytest.approx(1.0)
 
 
-def test_matches_synthetic_truth(fixture, hands, body_models_root):
+def test_matches_synthetic_truth(fixture, body_models, body_models_root):
     adapter = get_adapter(SOURCE)
     items = adapter.items(fixture.root)
     assert items == sorted(items) and len(items) == len(fixture.clips)
     for template in adapter.objects(fixture.root).values():
         np.testing.assert_allclose(template.vertices.mean(axis=0), 0.0, atol=1e-9)
     for item in items:
-        (seq,) = adapter.read(fixture.root, item, hands)
+        (seq,) = adapter.read(fixture.root, item, body_models)
         clip, _ = fixture.clip_of(item)
         assert (seq.gender, seq.body_model, seq.fps, seq.object) == (clip.gender, "smplx", 120.0, clip.object_name)
         assert seq.extra["v_template"] == seq.subject and seq.betas.shape == (0,)
-    for item, fit in compare_with_truth(fixture, adapter, hands, body_models_root):
+    for item, fit in compare_with_truth(fixture, adapter, body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
 @pytest.mark.slow
-def test_matches_motion_library_truth(native_fixture, hands, body_models_root):
+def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
     """The library's clips carry hands outside GRAB's 24-component span: the truth is posed
     with their projection onto it (what the layout can hold)."""
     fixture = native_fixture(SOURCE, library=True)
@@ -63,15 +64,15 @@ def test_matches_motion_library_truth(native_fixture, hands, body_models_root):
     def span(clip, written, seq):
         return pca_span_hands(clip, written.frames, body_models_root, seq.extra["n_comps"])
 
-    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), hands, body_models_root, span):
+    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root, span):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
-def test_flat_hand_mean_option_drops_the_mean(fixture, hands):
+def test_flat_hand_mean_option_drops_the_mean(fixture, body_models):
     item = get_adapter(SOURCE).items(fixture.root)[0]
-    (mean_rel,) = GrabAdapter().read(fixture.root, item, hands)
-    (flat_rel,) = GrabAdapter.with_options({"flat_hand_mean": True}).read(fixture.root, item, hands)
-    _, mean_l, _, mean_r = hands("smplx", mean_rel.gender)
+    (mean_rel,) = GrabAdapter().read(fixture.root, item, body_models)
+    (flat_rel,) = GrabAdapter.with_options({"flat_hand_mean": True}).read(fixture.root, item, body_models)
+    _, mean_l, _, mean_r = body_models.hand_pca("smplx", mean_rel.gender)
     np.testing.assert_allclose(mean_rel.frames["body/left_hand_pose"] - flat_rel.frames["body/left_hand_pose"],
                                np.broadcast_to(mean_l.reshape(15, 3), (mean_rel.n_frames, 15, 3)), atol=1e-12)
     np.testing.assert_allclose(mean_rel.frames["body/right_hand_pose"] - flat_rel.frames["body/right_hand_pose"],
@@ -154,24 +155,24 @@ def broken(fixture, tmp_path):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_item_names_file_and_field(broken, case, hands, tmp_path):
+def test_bad_item_names_file_and_field(broken, case, body_models, tmp_path):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, bad[case], hands)
+        get_adapter(SOURCE).read(root, bad[case], body_models)
     assert_source_error(err, bad[case], CASES[case][1])
     assert not (tmp_path / "pwned").exists()
 
 
-def test_missing_file(fixture, hands):
+def test_missing_file(fixture, body_models):
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(fixture.root, "grab/s1/nothing_lift.npz", hands)
+        get_adapter(SOURCE).read(fixture.root, "grab/s1/nothing_lift.npz", body_models)
     assert_source_error(err, "nothing_lift.npz", "file")
 
 
-def test_malicious_pickle_is_refused_and_never_runs(broken, hands, tmp_path):
+def test_malicious_pickle_is_refused_and_never_runs(broken, body_models, tmp_path):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, bad["malicious"], hands)
+        get_adapter(SOURCE).read(root, bad["malicious"], body_models)
     assert "system" in str(err.value) and "nothing in the file ran" in str(err.value)
     assert not (tmp_path / "pwned").exists()
 

@@ -1,7 +1,7 @@
 """HODome adapter: the SYNTHETIC 2026 release matches its clips' truth, the legacy SMPL-H
 layout converts EasyMocap's root, and bad input is named and rejected item by item.
 
-Fixtures ``body_models_root``, ``hands`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ from scipy.spatial.transform import Rotation
 from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.motion.world import object_vertices, transform_sequence
 from pipeline.sources.base import SourceError
-from pipeline.sources.hodome import ADAPTER, HODomeAdapter, load_mesh
+from pipeline.sources.common import read_mesh
+from pipeline.sources.hodome import ADAPTER, HODomeAdapter
 from pipeline.synth.native import write_source
 from pipeline.synth.objects import object_mesh
 
@@ -92,14 +93,14 @@ def release(tmp_path_factory, body_models_root):
     return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
 
 
-def test_release_matches_synthetic_truth(release, body_models_root, hands):
+def test_release_matches_synthetic_truth(release, body_models_root, body_models):
     root, clips, written, meshes = release
     templates = ADAPTER.objects(root)
     items = ADAPTER.items(root)
     assert items == sorted(f"smplx/{name}.npz" for name in written)
     worst = 0.0
     for item in items:
-        (seq,) = ADAPTER.read(root, item, hands)
+        (seq,) = ADAPTER.read(root, item, body_models)
         w = written[seq.name]
         clip = clips[w.clip]
         assert (seq.subject, seq.object, seq.gender, seq.body_model, seq.fps) == (
@@ -121,19 +122,9 @@ def test_release_matches_synthetic_truth(release, body_models_root, hands):
 def test_templates_are_centred_file_vertices(release):
     root, _, _, _ = release
     for name, tpl in ADAPTER.objects(root).items():
-        raw, faces = load_mesh(root / "scaned_object" / name / f"{name}_face1000.obj")
+        raw, faces = read_mesh(root / "scaned_object" / name / f"{name}_face1000.obj")
         np.testing.assert_allclose(tpl.vertices, raw - raw.mean(0), atol=1e-12)
         np.testing.assert_array_equal(tpl.faces, faces)
-
-
-def test_obj_vertices_are_read_as_listed(tmp_path):
-    """A textured OBJ: trimesh would split vertices at UV seams and move the vertex mean."""
-    path = tmp_path / "t.obj"
-    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
-                    "f 1/1 2/2 3/3\nf 1/4 3/3 4/1\nf 2/2 4/4 3/3\n")
-    vertices, faces = load_mesh(path)
-    assert vertices.shape == (4, 3) and faces.shape == (3, 3)
-    np.testing.assert_allclose(vertices.mean(0), [0.25, 0.25, 0.25])
 
 
 def test_template_inside_a_tar_archive(release, tmp_path):
@@ -163,30 +154,30 @@ def _save(path: Path, arrays: dict) -> None:
         np.savez(f, **arrays)
 
 
-def test_frame_ids_with_gaps_index_the_object(release, hands, tmp_path):
+def test_frame_ids_with_gaps_index_the_object(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "hodome")
     name = sorted(release[2])[0]
     body = _npz(root / "smplx" / f"{name}.npz")
     keep = np.r_[0:10, 15:40]
     _save(root / "smplx" / f"{name}.npz",
           {k: (v[keep] if np.ndim(v) and v.shape[0] == body["transl"].shape[0] else v) for k, v in body.items()})
-    (full,) = ADAPTER.read(release[0], f"smplx/{name}.npz", hands)
-    (seq,) = ADAPTER.read(root, f"smplx/{name}.npz", hands)
+    (full,) = ADAPTER.read(release[0], f"smplx/{name}.npz", body_models)
+    (seq,) = ADAPTER.read(root, f"smplx/{name}.npz", body_models)
     assert seq.extra["object_frames"] == "frame_ids"
     np.testing.assert_allclose(seq.frame_times, body["frame_ids"][keep] / FPS)
     for key in ("object/rotation", "object/translation", "body/transl"):
         np.testing.assert_allclose(seq.frames[key], full.frames[key][keep], atol=1e-12)
     with pytest.raises(SourceError) as err:
-        HODomeAdapter.with_options({"object_frames": "rows"}).read(root, f"smplx/{name}.npz", hands)
+        HODomeAdapter.with_options({"object_frames": "rows"}).read(root, f"smplx/{name}.npz", body_models)
     assert err.value.field == "object_R" and "one per body row" in str(err.value)
 
 
-def test_flat_hand_mean_option_adds_the_model_mean(release, hands):
+def test_flat_hand_mean_option_adds_the_model_mean(release, body_models):
     root, _, written, _ = release
     item = f"smplx/{sorted(written)[0]}.npz"
-    (flat,) = ADAPTER.read(root, item, hands)
-    (mean,) = HODomeAdapter.with_options({"flat_hand_mean": False}).read(root, item, hands)
-    _, mean_l, _, mean_r = hands("smplx", "neutral")
+    (flat,) = ADAPTER.read(root, item, body_models)
+    (mean,) = HODomeAdapter.with_options({"flat_hand_mean": False}).read(root, item, body_models)
+    _, mean_l, _, mean_r = body_models.hand_pca("smplx", "neutral")
     np.testing.assert_allclose(mean.frames["body/left_hand_pose"], flat.frames["body/left_hand_pose"]
                                + mean_l.reshape(15, 3))
     np.testing.assert_allclose(mean.frames["body/right_hand_pose"], flat.frames["body/right_hand_pose"]
@@ -236,10 +227,10 @@ def _legacy_release(tmp_path: Path, models: Path, pca: int | None) -> tuple[Path
 
 
 @pytest.mark.parametrize("pca", [None, 6])
-def test_legacy_smplh_layout(tmp_path, body_models_root, hands, pca):
+def test_legacy_smplh_layout(tmp_path, body_models_root, body_models, pca):
     root, expected, betas = _legacy_release(tmp_path, body_models_root, pca)
     assert ADAPTER.items(root) == ["smplh/subject07_box.npz"]
-    (seq,) = ADAPTER.read(root, "smplh/subject07_box.npz", hands)
+    (seq,) = ADAPTER.read(root, "smplh/subject07_box.npz", body_models)
     assert (seq.body_model, seq.gender, seq.extra["layout"]) == ("smplh", "neutral", "smplh-legacy")
     assert seq.extra["hands"] == ("full" if pca is None else f"pca{pca}")
     np.testing.assert_allclose(seq.betas, betas)
@@ -250,7 +241,7 @@ def test_legacy_smplh_layout(tmp_path, body_models_root, hands, pca):
     assert err < 1e-6
 
 
-def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, hands, release):
+def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, body_models, release):
     legacy, _, _ = _legacy_release(tmp_path, body_models_root, None)
     shutil.copytree(release[0] / "smplx", legacy / "smplx")
     both = ADAPTER.items(legacy)
@@ -340,7 +331,7 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
     assert f"{name}.npz: field 'body_pose': expected shape (" in message and "63), found" in message
 
 
-def test_malicious_pickle_is_refused_and_never_runs(release, hands, tmp_path):
+def test_malicious_pickle_is_refused_and_never_runs(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "hodome")
     name = sorted(release[2])[0]
     pwned = tmp_path / "pwned"
@@ -349,7 +340,7 @@ def test_malicious_pickle_is_refused_and_never_runs(release, hands, tmp_path):
     body = _npz(root / "smplx" / f"{name}.npz")
     _save(root / "smplx" / f"{name}.npz", {**body, "gender": evil})
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, f"smplx/{name}.npz", hands)
+        ADAPTER.read(root, f"smplx/{name}.npz", body_models)
     assert err.value.field == "pickle" and "system" in str(err.value)
     assert not pwned.exists()
 

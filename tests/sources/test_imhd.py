@@ -1,7 +1,7 @@
 """IMHD adapter: the SYNTHETIC release (per-date worlds, some z-up) matches its clips' truth
 once each sequence's detected up axis is applied, and bad input is named and rejected.
 
-Fixtures ``body_models_root``, ``hands`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
 """
 
 from __future__ import annotations
@@ -87,14 +87,14 @@ def _part(name: str) -> tuple[str, int, int]:
     return folder, int(start), int(end)
 
 
-def test_release_matches_synthetic_truth(release, body_models_root, hands):
+def test_release_matches_synthetic_truth(release, body_models_root, body_models):
     root, clips, written, meshes = release
     templates = ADAPTER.objects(root)
     items = ADAPTER.items(root)
     assert len(items) > len(written)  # long clips come in several parts
     worst, axes = 0.0, set()
     for item in items:
-        (seq,) = ADAPTER.read(root, item, hands)
+        (seq,) = ADAPTER.read(root, item, body_models)
         folder, start, end = _part(seq.name)
         w = written[folder]
         clip = clips[w.clip]
@@ -118,11 +118,11 @@ def test_release_matches_synthetic_truth(release, body_models_root, hands):
     assert len(axes) > 1  # the fixture's dates differ in their up axis
 
 
-def test_fixed_up_axis_option(release, hands):
+def test_fixed_up_axis_option(release, body_models):
     root = release[0]
     adapter = IMHDAdapter.with_options({"up_axis": "+z"})
     np.testing.assert_array_equal(adapter.world_to_yup, [[1, 0, 0], [0, 0, 1], [0, -1, 0]])
-    (seq,) = adapter.read(root, ADAPTER.items(root)[0], hands)
+    (seq,) = adapter.read(root, ADAPTER.items(root)[0], body_models)
     assert seq.extra["up_axis"] == "+z"
     np.testing.assert_array_equal(ADAPTER.world_to_yup, np.eye(3))  # auto: per sequence
     with pytest.raises(ValueError, match="sources.imhd.options.up_axis"):
@@ -140,7 +140,7 @@ def _put(root: Path, rel: str, data) -> str:
     return rel
 
 
-def test_tilted_body_is_rejected_in_auto_mode(release, hands, tmp_path):
+def test_tilted_body_is_rejected_in_auto_mode(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     data = _gt(root, item)
@@ -148,13 +148,13 @@ def test_tilted_body_is_rejected_in_auto_mode(release, hands, tmp_path):
     data["smplPose"][:, :3] = tilt.as_rotvec()
     _put(root, item, data)
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, item, hands)
+        ADAPTER.read(root, item, body_models)
     assert err.value.field == "smplPose" and "up_axis" in str(err.value)
-    (seq,) = IMHDAdapter.with_options({"up_axis": "+y"}).read(root, item, hands)
+    (seq,) = IMHDAdapter.with_options({"up_axis": "+y"}).read(root, item, body_models)
     assert np.isnan(seq.extra["up_cosine"])
 
 
-def test_bat_segments_use_the_baseball_template(release, hands, tmp_path):
+def test_bat_segments_use_the_baseball_template(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     date = Path(item).parts[1]
@@ -162,7 +162,7 @@ def test_bat_segments_use_the_baseball_template(release, hands, tmp_path):
     shutil.copytree(root / "object_templates" / obj, root / "object_templates" / "baseball")
     rel = _put(root, f"ground_truth/{date}/{date}_xy_bat/swing1/gt_0_0_9.pkl",
                {k: v[:10] for k, v in _gt(root, item).items()})
-    (seq,) = ADAPTER.read(root, rel, hands)
+    (seq,) = ADAPTER.read(root, rel, body_models)
     assert (seq.object, seq.subject) == ("baseball", "xy")
 
 
@@ -242,12 +242,12 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
     assert f"{Path(item).name}: field 'smplHandPose': expected shape (" in message and "90), found" in message
 
 
-def test_malicious_pickle_is_refused_and_never_runs(release, hands, tmp_path):
+def test_malicious_pickle_is_refused_and_never_runs(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     pwned = tmp_path / "pwned"
     _put(root, item, {"smplPose": _Payload(pwned)})
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, item, hands)
+        ADAPTER.read(root, item, body_models)
     assert err.value.field == "pickle" and "system" in str(err.value)
     assert not pwned.exists()

@@ -38,27 +38,27 @@ def test_world_to_yup_flips_the_camera():
     assert np.linalg.det(r) == pytest.approx(1.0)
 
 
-def test_matches_synthetic_truth(fixture, hands, body_models_root):
+def test_matches_synthetic_truth(fixture, body_models, body_models_root):
     adapter = get_adapter(SOURCE)
     items = adapter.items(fixture.root)
     assert items == sorted(items) and len(items) == len(fixture.clips)
     for item in items:
-        (seq,) = adapter.read(fixture.root, item, hands)
+        (seq,) = adapter.read(fixture.root, item, body_models)
         clip, _ = fixture.clip_of(item)
         assert (seq.gender, seq.body_model, seq.fps) == (clip.gender, "smplx", 30.0)
         assert seq.object == OBJECTS[item.split("/")[2]] and seq.extra["n_comps"] == 12
-    for item, fit in compare_with_truth(fixture, adapter, hands, body_models_root):
+    for item, fit in compare_with_truth(fixture, adapter, body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
 @pytest.mark.slow
-def test_matches_motion_library_truth(native_fixture, hands, body_models_root):
+def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
     fixture = native_fixture(SOURCE, library=True)
 
     def span(clip, written, seq):
         return pca_span_hands(clip, written.frames, body_models_root, seq.extra["n_comps"])
 
-    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), hands, body_models_root, span):
+    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root, span):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
@@ -66,35 +66,35 @@ def _result(root, item):
     return load_pickle(root / item / "res.pkl")
 
 
-def test_older_result_files_read_the_same(fixture, hands, tmp_path):
+def test_older_result_files_read_the_same(fixture, body_models, tmp_path):
     """res_2.pkl (a dict) and res_1.pkl (per-frame dicts) of older releases give the same
     sequence as res.pkl, and the file used is recorded."""
     root = copy_tree(fixture.root, tmp_path / "intercap")
     adapter = get_adapter(SOURCE)
     item = adapter.items(root)[0]
-    (ref,) = adapter.read(root, item, hands)
+    (ref,) = adapter.read(root, item, body_models)
     data = _result(root, item)
     (root / item / "res.pkl").rename(root / item / "res_2.pkl")
-    (two,) = adapter.read(root, item, hands)
+    (two,) = adapter.read(root, item, body_models)
     n = ref.n_frames
     frames = [{k: np.asarray(v)[t] for k, v in data.items() if np.ndim(v) >= 1 and len(v) == n} for t in range(n)]
     (root / item / "res_2.pkl").unlink()
     (root / item / "res_1.pkl").write_bytes(pickle.dumps(frames))
-    (one,) = adapter.read(root, item, hands)
+    (one,) = adapter.read(root, item, body_models)
     assert (ref.extra["file"], two.extra["file"], one.extra["file"]) == ("res.pkl", "res_2.pkl", "res_1.pkl")
     for other in (two, one):
         for key, value in ref.frames.items():
             np.testing.assert_allclose(other.frames[key], value, atol=1e-12, err_msg=key)
 
 
-def test_subject_09_gender_option(fixture, hands, tmp_path):
+def test_subject_09_gender_option(fixture, body_models, tmp_path):
     root = copy_tree(fixture.root, tmp_path / "intercap")
     item = get_adapter(SOURCE).items(root)[0]
     new = root / "Res" / "09" / item.split("/")[2] / "Seg_0"
     shutil.copytree(root / item, new)
     rel = new.relative_to(root).as_posix()
-    assert InterCapAdapter().read(root, rel, hands)[0].gender == "female"
-    assert InterCapAdapter.with_options({"subject_09_gender": "male"}).read(root, rel, hands)[0].gender == "male"
+    assert InterCapAdapter().read(root, rel, body_models)[0].gender == "female"
+    assert InterCapAdapter.with_options({"subject_09_gender": "male"}).read(root, rel, body_models)[0].gender == "male"
     with pytest.raises(ValueError, match="subject_09_gender"):
         InterCapAdapter.with_options({"subject_09_gender": "other"})
 
@@ -167,18 +167,18 @@ def broken(fixture, tmp_path):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_bad_item_names_file_and_field(broken, case, hands, tmp_path):
+def test_bad_item_names_file_and_field(broken, case, body_models, tmp_path):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, bad[case], hands)
+        get_adapter(SOURCE).read(root, bad[case], body_models)
     assert_source_error(err, CASES[case][1], CASES[case][2])
     assert not (tmp_path / "pwned").exists()
 
 
-def test_malicious_pickle_is_refused_and_never_runs(broken, hands, tmp_path):
+def test_malicious_pickle_is_refused_and_never_runs(broken, body_models, tmp_path):
     root, _, bad = broken
     with pytest.raises(SourceError) as err:
-        get_adapter(SOURCE).read(root, bad["malicious"], hands)
+        get_adapter(SOURCE).read(root, bad["malicious"], body_models)
     assert "system" in str(err.value) and "nothing in the file ran" in str(err.value)
     assert not (tmp_path / "pwned").exists()
 

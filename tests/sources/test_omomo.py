@@ -1,7 +1,7 @@
 """OMOMO adapter: the SYNTHETIC release matches its clips' truth (z-up, scaled templates,
 two-part objects), text is kept, and bad input is named and rejected item by item.
 
-Fixtures ``body_models_root``, ``hands`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
 """
 
 from __future__ import annotations
@@ -107,14 +107,14 @@ def two_part_release(tmp_path_factory, body_models_root, library_clips):
     return _write(tmp_path_factory, body_models_root, [clip], "omomo-mop")
 
 
-def _compare(release, models: Path, hands) -> float:
+def _compare(release, models: Path, body_models) -> float:
     root, clips, written, meshes = release
     templates = ADAPTER.objects(root)
     items = ADAPTER.items(root)
     assert len(items) == len(written)
     worst = 0.0
     for item in items:
-        (seq,) = ADAPTER.read(root, item, hands)
+        (seq,) = ADAPTER.read(root, item, body_models)
         w = written[seq.name]
         clip = clips[w.clip]
         assert (seq.subject, seq.object, seq.gender, seq.body_model, seq.fps) == (
@@ -133,22 +133,22 @@ def _compare(release, models: Path, hands) -> float:
     return worst
 
 
-def test_release_matches_synthetic_truth(release, body_models_root, hands):
-    assert _compare(release, body_models_root, hands) < TOLERANCE_M
+def test_release_matches_synthetic_truth(release, body_models_root, body_models):
+    assert _compare(release, body_models_root, body_models) < TOLERANCE_M
 
 
-def test_two_part_object_is_one_rigid_template(two_part_release, body_models_root, hands):
-    assert _compare(two_part_release, body_models_root, hands) < TOLERANCE_M
+def test_two_part_object_is_one_rigid_template(two_part_release, body_models_root, body_models):
+    assert _compare(two_part_release, body_models_root, body_models) < TOLERANCE_M
     root = two_part_release[0]
     (item,) = ADAPTER.items(root)
-    (seq,) = ADAPTER.read(root, item, hands)
+    (seq,) = ADAPTER.read(root, item, body_models)
     assert seq.object == "mop" and seq.extra["two_part_offset"] < 1e-5
     with pytest.raises(SourceError) as err:
-        OMOMOAdapter.with_options({"two_part": "reject"}).read(root, item, hands)
+        OMOMOAdapter.with_options({"two_part": "reject"}).read(root, item, body_models)
     assert err.value.field == "obj_bottom_rot"
 
 
-def test_bottom_part_moving_is_rejected(two_part_release, hands, tmp_path):
+def test_bottom_part_moving_is_rejected(two_part_release, body_models, tmp_path):
     root = shutil.copytree(two_part_release[0], tmp_path / "omomo")
     (item,) = ADAPTER.items(root)
     file, _, key = item.partition("#")
@@ -158,7 +158,7 @@ def test_bottom_part_moving_is_rejected(two_part_release, hands, tmp_path):
     seq["obj_bottom_rot"] = (seq["obj_bottom_rot"] @ turn).astype(np.float32)
     joblib.dump(data, root / file)
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(root, item, hands)
+        ADAPTER.read(root, item, body_models)
     assert err.value.field == "obj_bottom_rot" and "moves up to" in str(err.value)
 
 
@@ -262,22 +262,22 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
     assert f"{TRAIN}#{key}: field 'pose_body': expected shape (" in message and "63), found" in message
 
 
-def test_malicious_pickle_is_refused_and_never_runs(hands, tmp_path):
+def test_malicious_pickle_is_refused_and_never_runs(body_models, tmp_path):
     pwned = tmp_path / "pwned"
     joblib.dump({0: {"seq_name": _Payload(pwned)}}, tmp_path / TRAIN)
     assert ADAPTER.items(tmp_path) == [TRAIN]  # unreadable: one item, rejected when read
     with pytest.raises(SourceError) as err:
-        ADAPTER.read(tmp_path, TRAIN, hands)
+        ADAPTER.read(tmp_path, TRAIN, body_models)
     assert err.value.field == "pickle" and "system" in str(err.value)
     assert not pwned.exists()
 
 
-def test_text_is_read_from_the_annotation_json(release, hands, tmp_path):
+def test_text_is_read_from_the_annotation_json(release, body_models, tmp_path):
     root = shutil.copytree(release[0], tmp_path / "omomo")
     item = ADAPTER.items(root)[0]
-    (seq,) = ADAPTER.read(root, item, hands)
+    (seq,) = ADAPTER.read(root, item, body_models)
     (root / "omomo_text_anno_json_data" / f"{seq.name}.json").write_text(
         json.dumps({seq.name: ["first sentence.", " second sentence. "]}))
-    assert ADAPTER.read(root, item, hands)[0].text == ["first sentence.", "second sentence."]
+    assert ADAPTER.read(root, item, body_models)[0].text == ["first sentence.", "second sentence."]
     (root / "omomo_text_anno_json_data" / f"{seq.name}.json").unlink()
-    assert ADAPTER.read(root, item, hands)[0].text == []
+    assert ADAPTER.read(root, item, body_models)[0].text == []
