@@ -1,0 +1,324 @@
+"""Fixtures for the native-layout writer tests: synthetic body models, hand-made clips, and
+the reader-side truth (smplx forward passes, frame maps), all built with smplx / numpy
+directly and never with the writers' own helpers."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import pickle
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import smplx
+import torch
+import trimesh
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from pipeline.synth.clip import SynthClip
+from pipeline.synth.native import write_source
+
+TOLERANCE_M = 1e-3
+CHAIR_PARTS = ("head", "back", "arm_left", "arm_right", "seat", "base", "footrest")
+
+
+# ------------------------------------------------------------------------ body models
+
+
+@pytest.fixture(scope="session")
+def body_models_root(tmp_path_factory) -> Path:
+    """Synthetic SMPL-X / SMPL-H files in the smplx layout (pipeline.synth.bodies)."""
+    from pipeline.synth.bodies import write_body_models
+
+    root = tmp_path_factory.mktemp("body_models")
+    write_body_models(root)
+    return root
+
+
+_LAYERS: dict[tuple, object] = {}
+
+
+def layer(root: Path, model_type: str, gender: str, **kwargs):
+    """A float64 smplx layer, cached per (root, type, gender, options)."""
+    key = (str(root), model_type, gender, tuple(sorted((k, str(v)) for k, v in kwargs.items())))
+    if key not in _LAYERS:
+        _LAYERS[key] = smplx.create(
+            str(root), model_type=model_type, gender=gender, ext="npz", dtype=torch.float64, **kwargs
+        )
+    return _LAYERS[key]
+
+
+def forward(model, **params) -> np.ndarray:
+    """Vertices (T,V,3) of an smplx layer; absent face/expression inputs are zero."""
+    t = params["global_orient"].shape[0]
+    inputs = {k: torch.as_tensor(np.asarray(v, dtype=np.float64)) for k, v in params.items()}
+    if isinstance(model, smplx.SMPLX):
+        for name in ("jaw_pose", "leye_pose", "reye_pose"):
+            inputs.setdefault(name, torch.zeros(t, 3, dtype=torch.float64))
+        inputs.setdefault("expression", torch.zeros(t, model.num_expression_coeffs, dtype=torch.float64))
+    if "betas" in inputs:
+        inputs["betas"] = inputs["betas"][:, : model.num_betas]
+    with torch.no_grad():
+        return model(**inputs).vertices.numpy()
+
+
+def clip_vertices(root: Path, clip: SynthClip, flat_hands: bool = False) -> np.ndarray:
+    """Truth: the clip's own body vertices (T,V,3) in the toolkit world.
+    ``flat_hands`` zeroes the hands, for layouts that carry none."""
+    model = layer(root, clip.body_model, clip.gender, num_betas=clip.betas.shape[0], use_pca=False, flat_hand_mean=True)
+    t = clip.n_frames
+    hands = {
+        "left_hand_pose": clip.left_hand_pose.reshape(t, 45),
+        "right_hand_pose": clip.right_hand_pose.reshape(t, 45),
+    }
+    if flat_hands:
+        hands = {k: np.zeros_like(v) for k, v in hands.items()}
+    return forward(
+        model,
+        betas=np.tile(clip.betas, (t, 1)),
+        global_orient=clip.global_orient,
+        body_pose=clip.body_pose.reshape(t, 63),
+        transl=clip.transl,
+        **hands,
+    )
+
+
+def clip_object_vertices(clip: SynthClip, template: np.ndarray) -> np.ndarray:
+    """Truth: the centred template (N,3) posed by the clip -> (T,N,3)."""
+    rot = Rotation.from_rotvec(clip.object_rotation).as_matrix()
+    return np.einsum("tij,nj->tni", rot, template) + clip.object_translation[:, None]
+
+
+# ------------------------------------------------------------------------ hand-made clips
+
+
+def _smooth(rng: np.random.Generator, t: int, width: int, amplitude: float) -> np.ndarray:
+    """(t, width) sums of two slow sinusoids per channel."""
+    time = np.arange(t)[:, None] / t
+    out = np.zeros((t, width))
+    for _ in range(2):
+        freq = rng.uniform(0.3, 1.5, width)
+        phase = rng.uniform(0, 2 * np.pi, width)
+        out += rng.uniform(0.3, 1.0, width) * np.sin(2 * np.pi * freq * time + phase)
+    return amplitude * out / 2
+
+
+def hand_in_pca_span(root: Path, model_type: str, gender: str, k: int, coeffs: np.ndarray, side: str) -> np.ndarray:
+    """A flat-relative hand pose (T,15,3) that a ``flat_hand_mean=False`` PCA-``k`` layer
+    carries exactly: mean + coeffs @ components."""
+    pca = layer(root, model_type, gender, use_pca=True, num_pca_comps=k, flat_hand_mean=False)
+    comps = getattr(pca, f"{side}_hand_components").numpy()
+    mean = getattr(pca, f"{side}_hand_mean").numpy()
+    return (coeffs[:, :k] @ comps + mean).reshape(-1, 15, 3)
+
+
+def make_clip(
+    root: Path,
+    *,
+    name: str,
+    subject: str = "subject-a",
+    gender: str = "neutral",
+    body_model: str = "smplx",
+    fps: float = 30.0,
+    n_frames: int = 24,
+    n_betas: int = 10,
+    object_name: str = "box",
+    action: str = "lift",
+    pca_comps: int = 0,
+    seed: int = 0,
+) -> SynthClip:
+    """A random smooth clip: a body turning and walking, an object carried near the hands.
+    With ``pca_comps`` the hands lie in that PCA span of the model (so PCA layouts carry them)."""
+    rng = np.random.default_rng(seed)
+    t = n_frames
+    betas = np.zeros(16)
+    betas[:n_betas] = rng.normal(0, 1, n_betas)
+    yaw = np.linspace(0, rng.uniform(0.5, 2.0), t)
+    orient = Rotation.from_euler("y", yaw[:, None]) * Rotation.from_rotvec(_smooth(rng, t, 3, 0.2))
+    transl = np.stack([np.linspace(0, 1.0, t), 0.9 + _smooth(rng, t, 1, 0.05)[:, 0], np.linspace(0, 0.5, t)], 1)
+    if pca_comps:
+        left = hand_in_pca_span(root, body_model, gender, pca_comps, _smooth(rng, t, pca_comps, 1.0), "left")
+        right = hand_in_pca_span(root, body_model, gender, pca_comps, _smooth(rng, t, pca_comps, 1.0), "right")
+    else:
+        left = _smooth(rng, t, 45, 0.4).reshape(t, 15, 3)
+        right = _smooth(rng, t, 45, 0.4).reshape(t, 15, 3)
+    obj_rot = Rotation.from_euler("xyz", _smooth(rng, t, 3, 1.5)).as_rotvec()
+    obj_trans = transl + np.array([0.0, 0.1, 0.35]) + _smooth(rng, t, 3, 0.1)
+    return SynthClip(
+        name=name,
+        subject=subject,
+        gender=gender,
+        body_model=body_model,
+        betas=betas,
+        fps=fps,
+        transl=transl,
+        global_orient=orient.as_rotvec(),
+        body_pose=_smooth(rng, t, 63, 0.3).reshape(t, 21, 3),
+        left_hand_pose=left,
+        right_hand_pose=right,
+        object_name=object_name,
+        object_rotation=obj_rot,
+        object_translation=obj_trans,
+        text="A person lifts the box.",
+        action=action,
+    )
+
+
+def box(extents=(0.32, 0.22, 0.41)) -> trimesh.Trimesh:
+    """A centred (vertex mean at 0) subdivided box, so the mesh has more than 8 vertices."""
+    mesh = trimesh.creation.box(extents=extents).subdivide()
+    mesh.apply_translation(-mesh.vertices.mean(axis=0))
+    return mesh
+
+
+# ------------------------------------------------------------------------ reader side
+
+
+def manifest(root: Path) -> dict:
+    """SYNTHETIC.json of a written source root."""
+    return json.loads((root / "SYNTHETIC.json").read_text())
+
+
+def native_to_world(points: np.ndarray, world_to_native) -> np.ndarray:
+    """Undo a 4x4 world -> native map on points (..., 3)."""
+    m = np.asarray(world_to_native, dtype=np.float64)
+    return (points - m[:3, 3]) @ m[:3, :3]
+
+
+def load_mesh(path: Path) -> trimesh.Trimesh:
+    """A mesh file exactly as written (no vertex merging or reordering)."""
+    return trimesh.load(path, process=False, force="mesh")
+
+
+_SAFE = {
+    ("numpy", "ndarray"),
+    ("numpy", "dtype"),
+    ("numpy._core.multiarray", "_reconstruct"),
+    ("numpy.core.multiarray", "_reconstruct"),
+    ("numpy._core.multiarray", "scalar"),
+    ("builtins", "dict"),
+    ("builtins", "list"),
+}
+
+
+class _Restricted(pickle.Unpickler):
+    def find_class(self, module, name):
+        if (module, name) not in _SAFE:
+            raise pickle.UnpicklingError(f"pickle global {module}.{name} is not allowed")
+        return super().find_class(module, name)
+
+
+def restricted_load(data: bytes):
+    """Unpickle with only numpy arrays and builtin containers allowed (as the readers do)."""
+    return _Restricted(io.BytesIO(data)).load()
+
+
+def _restricted_array(stream: io.BytesIO):
+    major, _ = np.lib.format.read_magic(stream)
+    read_header = np.lib.format.read_array_header_1_0 if major == 1 else np.lib.format.read_array_header_2_0
+    shape, _, dtype = read_header(stream)
+    if dtype.hasobject:
+        return restricted_load(stream.read())
+    return np.frombuffer(stream.read(), dtype=dtype).reshape(shape)
+
+
+def restricted_npy(path: Path):
+    """An .npy file, an object array unpickled with :func:`restricted_load`."""
+    return _restricted_array(io.BytesIO(path.read_bytes()))
+
+
+def restricted_npz(path: Path) -> dict:
+    """Every entry of an npz, object arrays unpickled with :func:`restricted_load`."""
+    with zipfile.ZipFile(path) as archive:
+        return {
+            name.removesuffix(".npy"): _restricted_array(io.BytesIO(archive.read(name)))
+            for name in archive.namelist()
+        }
+
+
+def template_vertices(template) -> np.ndarray:
+    """Vertices (N,3) of a centred template; a CHAIRS part dict gives its parts in CHAIRS
+    part order, concatenated."""
+    if isinstance(template, trimesh.Trimesh):
+        return np.asarray(template.vertices, dtype=np.float64)
+    return np.concatenate([np.asarray(template[p].vertices) for p in CHAIR_PARTS if p in template])
+
+
+def round_trip_errors(root: Path, clips: dict, objects: dict, body_models_root: Path, read,
+                      flat_hands: bool = False, nearest: bool = False) -> dict[str, float]:
+    """Largest body and object vertex errors (m) of every written clip against its truth.
+
+    ``read(root, entry)`` returns the body (T,V,3) and object (T,N,3) vertices rebuilt from
+    the native files, in the native frame. ``flat_hands``: the layout carries no hands.
+    ``nearest``: object vertices come in another order (split parts): compare each with
+    the nearest truth vertex.
+    """
+    body_err = obj_err = 0.0
+    for entry in manifest(root)["clips"]:
+        clip = clips[entry["clip"]]
+        keep = np.asarray(entry["frames"])
+        body, obj = read(root, entry)
+        truth = clip_vertices(body_models_root, clip, flat_hands=flat_hands)[keep]
+        body_err = max(body_err, float(np.abs(native_to_world(body, entry["world_to_native"]) - truth).max()))
+        got = native_to_world(obj, entry["world_to_native"])
+        want = clip_object_vertices(clip, template_vertices(objects[clip.object_name]))[keep]
+        if nearest:
+            gaps = [cKDTree(w).query(g)[0].max() for g, w in zip(got, want, strict=True)]
+            obj_err = max(obj_err, float(max(gaps)))
+        else:
+            obj_err = max(obj_err, float(np.abs(got - want).max()))
+    return {"body_max_err_m": body_err, "object_max_err_m": obj_err}
+
+
+def pca_projected(root: Path, clip: SynthClip, k: int) -> tuple[SynthClip, float]:
+    """The clip with each hand replaced by its least-squares fit ``mean + c @ components``
+    of a ``flat_hand_mean=False`` PCA-``k`` layer (what a PCA layout can carry), and the
+    largest change (rad)."""
+    pca = layer(root, clip.body_model, clip.gender, use_pca=True, num_pca_comps=k, flat_hand_mean=False)
+    hands, change = {}, 0.0
+    for side in ("left", "right"):
+        comps = getattr(pca, f"{side}_hand_components").numpy()
+        mean = getattr(pca, f"{side}_hand_mean").numpy()
+        full = getattr(clip, f"{side}_hand_pose").reshape(clip.n_frames, 45)
+        coeffs = np.linalg.lstsq(comps.T, (full - mean).T, rcond=None)[0].T
+        fitted = coeffs @ comps + mean
+        change = max(change, float(np.abs(fitted - full).max()))
+        hands[f"{side}_hand_pose"] = fitted.reshape(-1, 15, 3)
+    return dataclasses.replace(clip, **hands), change
+
+
+def fixture_round_trip(source: str, body_models_root: Path, out: Path, fps: float, n_betas: int = 16,
+                       pca_comps: int = 0) -> tuple[dict, dict, float]:
+    """The motion library's fixture clips of ``source`` with the library's objects, written
+    to ``out``. Betas past ``n_betas`` are zeroed for layouts that store fewer. Returns the
+    truth clips by name (hands fitted to ``pca_comps`` PCA components when given), the
+    objects, and the largest hand change that fit made (rad)."""
+    from pipeline.synth.motions import fixture_clips
+    from pipeline.synth.objects import chair_parts, object_mesh
+
+    clips, truth, change = [], {}, 0.0
+    for spec in fixture_clips(source, 1, 0):
+        clip = spec.sample(fps, body_models_root)
+        betas = clip.betas.copy()
+        betas[n_betas:] = 0.0
+        clip = dataclasses.replace(clip, betas=betas)
+        clips.append(clip)
+        truth[clip.name] = clip
+        if pca_comps:
+            truth[clip.name], fitted = pca_projected(body_models_root, clip, pca_comps)
+            change = max(change, fitted)
+    names = sorted({c.object_name for c in clips})
+    objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
+    if source == "grab":
+        objects["table"] = object_mesh("grab", "table")
+    write_source(source, clips, objects, body_models_root, out)
+    return truth, objects, change
+
+
+def report(source: str, **figures: float) -> None:
+    """Print a test's figures in one line (pytest -s shows them)."""
+    print(f"[{source}] " + ", ".join(f"{k}={v:.3g}" for k, v in figures.items()))
