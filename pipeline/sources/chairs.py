@@ -35,6 +35,7 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     AdapterOptions,
+    centred_template,
     file_version,
     hands_from_pca,
     need,
@@ -173,11 +174,8 @@ class ChairsAdapter:
         folder = _array_folder(Path(root)) or Path(root)
         info_path = _object_info_path(Path(root), folder)
         info = _object_info(str(info_path), *file_version(info_path))
-        out = {}
-        for object_id in sorted(info):
-            chair = info[object_id]
-            out[str(object_id)] = ObjectTemplate(chair.vertices - chair.mean, chair.faces)
-        return out
+        return {str(object_id): centred_template(info[object_id].vertices, info[object_id].faces)
+                for object_id in sorted(info)}
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}
