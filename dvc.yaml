@@ -14,6 +14,18 @@ stages:
     outs:
       - ${synth.bodies_dir}
 
+  synth-sources:
+    cmd: interact synth-sources
+    deps:
+      - ${synth.bodies_dir}
+      - pipeline/synth
+      - stages/synth.py
+    params:
+      - sources
+      - synth
+    outs:
+      - ${synth.sources_dir}
+
   ingest:
     foreach: ${sources}
     do:

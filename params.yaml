@@ -32,6 +32,7 @@ synth:                    # the SYNTHETIC fixture build (never touches your real
   seed: 0
   bodies_dir: data/synth-bodies
   sources_dir: data/synth-sources
+  artifacts: true         # inject each source's typical capture artifacts (clean truth kept)
 
 resample:
   fps: 30

@@ -55,6 +55,8 @@ class SynthParams(_Section):
     """Where synth-bodies writes the SYNTHETIC body models (point body_models.root here)."""
     sources_dir: Path = Path("data/synth-sources")
     """Where synth-sources writes the SYNTHETIC native-format sources (one folder each)."""
+    artifacts: bool = True
+    """Inject each source's typical capture artifacts (recorded; clean truth kept alongside)."""
 
 
 class ResampleParams(_Section):

@@ -7,12 +7,13 @@ layout, so that every later stage runs its real loading code on them.
 
 from __future__ import annotations
 
+from importlib import import_module
 from pathlib import Path
 
 import typer
 
 from pipeline.store.atomic import atomic_dir
-from stages.common import PARAMS_OPTION, console, params_or_exit
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit
 
 
 def synth_bodies(
@@ -31,3 +32,66 @@ def synth_write_bodies(root: Path, seed: int) -> dict[str, Path]:
     from pipeline.synth.bodies import write_body_models
 
     return write_body_models(root, seed=seed)
+
+
+def synth_sources(
+    out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: synth.sources_dir)."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Write SYNTHETIC clips of every enabled source in that source's native layout.
+
+    Each source gets <out>/<source>/ exactly as its release lies on disk (artifacts of the
+    source's kind injected, magnitudes recorded), and <out>/truth/<source>/ holds the clean
+    clips at 30 fps in the data contract, to score later stages against.
+    """
+    import json
+
+    import numpy as np
+
+    from pipeline.store import StageWriter
+    from pipeline.synth.artifacts import ARTIFACT_PROFILES, inject_artifacts
+    from pipeline.synth.motions import fixture_clips
+    from pipeline.synth.native import write_source
+    from pipeline.synth.objects import chair_parts, object_mesh
+
+    params = params_or_exit(params_path)
+    bodies, cfg = params.synth.bodies_dir, params.synth
+    if not (bodies / "smplx").is_dir():
+        fail(f"{bodies}: no synthetic body models; run `interact synth-bodies` first")
+    out = out_dir or cfg.sources_dir
+    with atomic_dir(out) as tmp:
+        for source in sorted(params.sources):
+            fps = import_module(f"pipeline.synth.native.{source}").FPS
+            specs = fixture_clips(source, scale=cfg.scale, seed=cfg.seed)
+            scenes = [spec.sample_scene(fps, bodies) for spec in specs]
+            captured = [
+                inject_artifacts(s.clip, ARTIFACT_PROFILES[source], seed=cfg.seed + i, contacts=s)
+                if cfg.artifacts else s.clip
+                for i, s in enumerate(scenes)
+            ]
+            names = sorted({c.object_name for c in captured})
+            objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
+            written = write_source(source, captured, objects, bodies, tmp / source)
+            native = {w.clip.name: w.native_name for w in written}
+            with StageWriter(tmp / "truth" / source, "synth-truth", source, synthetic=True) as truth:
+                truth.n_input = len(specs)
+                for spec, clip in zip(specs, captured, strict=True):
+                    clean = spec.sample(30.0, bodies)
+                    row = dict(seq_id=f"{source}/{native[clip.name]}", source=source, subject=clean.subject,
+                               object=clean.object_name, gender=clean.gender, body_model=clean.body_model,
+                               fps=30.0, n_frames=clean.n_frames, clip_name=clean.name, text=[clean.text],
+                               action=clean.action, artifacts=json.dumps(clip.artifacts, sort_keys=True))
+                    frames = {
+                        "body/transl": clean.transl, "body/global_orient": clean.global_orient,
+                        "body/body_pose": clean.body_pose, "body/left_hand_pose": clean.left_hand_pose,
+                        "body/right_hand_pose": clean.right_hand_pose,
+                        "object/rotation": clean.object_rotation, "object/translation": clean.object_translation,
+                        "time": np.arange(clean.n_frames) / 30.0,
+                    }
+                    truth.add_sequence(row, frames, {"betas": np.asarray(clean.betas, dtype=np.float32)})
+                for n in names:
+                    mesh = object_mesh(source, n)
+                    truth.add_object(n, {"vertices": np.asarray(mesh.vertices, np.float32),
+                                         "faces": np.asarray(mesh.faces, np.int64)})
+            console.print(f"synth-sources {source}: {len(captured)} SYNTHETIC clips at {fps:g} fps")
+    console.print(f"synth-sources -> {out}")
