@@ -1,0 +1,53 @@
+"""A fixture build in a temporary project: params.yaml pointing at tmp folders, stages run
+through the real `interact` CLI (subprocesses), as DVC would run them."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def write_params(folder: Path, **overrides) -> Path:
+    params = yaml.safe_load((REPO / "params.yaml").read_text())
+    params["data_dir"] = str(folder / "data")
+    params["synth"]["bodies_dir"] = str(folder / "bodies")
+    params["synth"]["sources_dir"] = str(folder / "sources")
+    params["body_models"]["root"] = str(folder / "bodies")
+    params["markers"]["cache_dir"] = str(folder / "cache")
+    for name in params["sources"]:
+        params["sources"][name]["root"] = str(folder / "sources" / name)
+    for key, value in overrides.items():
+        section, _, field = key.partition(".")
+        if field:
+            params[section][field] = value
+        else:
+            params[section] = value
+    path = folder / "params.yaml"
+    path.write_text(yaml.safe_dump(params))
+    return path
+
+
+def interact(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    res = subprocess.run([sys.executable, "-m", "stages.cli", *args], capture_output=True, text=True,
+                         cwd=cwd, env=None)
+    return res
+
+
+@pytest.fixture(scope="session")
+def clean_build(tmp_path_factory) -> Path:
+    """synth-bodies + synth-sources (artifacts off) + ingest/resample/align for all sources."""
+    folder = tmp_path_factory.mktemp("clean-build")
+    params = write_params(folder, **{"synth.artifacts": False, "executor.kind": "serial"})
+    steps = [("synth-bodies",), ("synth-sources",)]
+    for source in yaml.safe_load(params.read_text())["sources"]:
+        steps += [("ingest", "--source", source), ("resample", "--source", source), ("align", "--source", source)]
+    for step in steps:
+        res = interact(*step, "-p", str(params), cwd=REPO)
+        assert res.returncode == 0, f"{step}: {res.stderr[-3000:]}"
+    return folder
