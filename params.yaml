@@ -13,7 +13,9 @@ sources:
   grab: {root: data/synth-sources/grab}
   behave: {root: data/synth-sources/behave}
   intercap: {root: data/synth-sources/intercap}
-  chairs: {root: data/synth-sources/chairs}
+  chairs:                 # the synthetic CHAIRS fixture uses neutral bodies and flat hands
+    root: data/synth-sources/chairs
+    options: {gender: neutral, flat_hand_mean: true}
   hodome: {root: data/synth-sources/hodome}
   omomo: {root: data/synth-sources/omomo}
   imhd: {root: data/synth-sources/imhd}

@@ -51,7 +51,7 @@ def synth_sources(
     from pipeline.store import StageWriter
     from pipeline.synth.artifacts import ARTIFACT_PROFILES, inject_artifacts
     from pipeline.synth.motions import fixture_clips
-    from pipeline.synth.native import write_source
+    from pipeline.synth.native import carried, write_source
     from pipeline.synth.objects import chair_parts, object_mesh
 
     params = params_or_exit(params_path)
@@ -65,18 +65,18 @@ def synth_sources(
             specs = fixture_clips(source, scale=cfg.scale, seed=cfg.seed)
             scenes = [spec.sample_scene(fps, bodies) for spec in specs]
             captured = [
-                inject_artifacts(s.clip, ARTIFACT_PROFILES[source], seed=cfg.seed + i, contacts=s)
-                if cfg.artifacts else s.clip
+                carried(source, inject_artifacts(s.clip, ARTIFACT_PROFILES[source], seed=cfg.seed + i, contacts=s)
+                        if cfg.artifacts else s.clip, bodies)
                 for i, s in enumerate(scenes)
             ]
             names = sorted({c.object_name for c in captured})
             objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
             written = write_source(source, captured, objects, bodies, tmp / source)
-            native = {w.clip.name: w.native_name for w in written}
+            native = {w.clip: w.native_name for w in written}
             with StageWriter(tmp / "truth" / source, "synth-truth", source, synthetic=True) as truth:
                 truth.n_input = len(specs)
                 for spec, clip in zip(specs, captured, strict=True):
-                    clean = spec.sample(30.0, bodies)
+                    clean = carried(source, spec.sample(30.0, bodies), bodies)
                     row = dict(seq_id=f"{source}/{native[clip.name]}", source=source, subject=clean.subject,
                                object=clean.object_name, gender=clean.gender, body_model=clean.body_model,
                                fps=30.0, n_frames=clean.n_frames, clip_name=clean.name, text=[clean.text],

@@ -67,3 +67,34 @@ def write_source(
     write_label(staging, _MODULES[source].SOURCE, written, _MODULES[source].NOTES)
     staging.rename(out_root)
     return written
+
+
+# Layouts that store no hand pose at all (the reader gets flat hands).
+NO_HANDS = ("chairs", "omomo")
+
+
+def carried(source: str, clip: SynthClip, body_models_root: Path) -> SynthClip:
+    """``clip`` reduced to what ``source``'s format can carry: betas beyond the ones it
+    stores set to 0, hands projected onto its PCA span (GRAB 24, InterCap 12 components),
+    flat hands where it stores none. Writing ``carried(clip)`` loses nothing, so it is the
+    truth a reader of that source can be held to."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from pipeline.synth.native import body_model as bm
+
+    module = _MODULES[source]
+    betas = np.array(clip.betas, dtype=float, copy=True)
+    betas[getattr(module, "N_BETAS", betas.shape[0]):] = 0.0
+    left, right = clip.left_hand_pose, clip.right_hand_pose
+    if source in NO_HANDS:
+        left, right = np.zeros_like(left), np.zeros_like(right)
+    elif hasattr(module, "N_COMPS"):
+        (lcomp, lmean), (rcomp, rmean) = bm.hand_pca_basis(body_models_root, clip.body_model, clip.gender,
+                                                           module.N_COMPS)
+        lcoef, _ = bm.hand_pca_coefficients(left, lcomp, lmean)
+        rcoef, _ = bm.hand_pca_coefficients(right, rcomp, rmean)
+        left = (lcoef @ lcomp + lmean).reshape(left.shape)
+        right = (rcoef @ rcomp + rmean).reshape(right.shape)
+    return replace(clip, betas=betas, left_hand_pose=left, right_hand_pose=right)
