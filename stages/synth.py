@@ -72,15 +72,17 @@ def synth_sources(
             names = sorted({c.object_name for c in captured})
             objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
             written = write_source(source, captured, objects, bodies, tmp / source)
-            native = {w.clip: w.native_name for w in written}
+            native = {w.clip: w for w in written}
             with StageWriter(tmp / "truth" / source, "synth-truth", source, synthetic=True) as truth:
                 truth.n_input = len(specs)
                 for spec, clip in zip(specs, captured, strict=True):
                     clean = carried(source, spec.sample(30.0, bodies), bodies)
-                    row = dict(seq_id=f"{source}/{native[clip.name]}", source=source, subject=clean.subject,
+                    w = native[clip.name]
+                    row = dict(seq_id=f"{source}/{w.native_name}", source=source, subject=clean.subject,
                                object=clean.object_name, gender=clean.gender, body_model=clean.body_model,
                                fps=30.0, n_frames=clean.n_frames, clip_name=clean.name, text=[clean.text],
-                               action=clean.action, artifacts=json.dumps(clip.artifacts, sort_keys=True))
+                               action=clean.action, artifacts=json.dumps(clip.artifacts, sort_keys=True),
+                               files=list(w.files))
                     frames = {
                         "body/transl": clean.transl, "body/global_orient": clean.global_orient,
                         "body/body_pose": clean.body_pose, "body/left_hand_pose": clean.left_hand_pose,

@@ -134,7 +134,7 @@ class IMHDAdapter:
             "body/right_hand_pose": hand[:, 45:].reshape(n, 15, 3),
             "object/rotation": rotation, "object/translation": translation,
         }
-        extra = {"betas_spread": spread, **self._up(path, pose[:, :3])}
+        extra = {"betas_spread": spread, "start_time": _start_frame(path) / FPS, **self._up(path, pose[:, :3])}
         return [NativeSequence(
             name=name, subject=subject, object=obj, gender="neutral", body_model="smplh", fps=FPS,
             frames=frames, betas=betas, file=str(path), extra=extra,
@@ -179,3 +179,9 @@ def _names(root: Path, path: Path) -> tuple[str, str, str]:
 
 
 ADAPTER = IMHDAdapter()
+
+
+def _start_frame(path: Path) -> int:
+    """First frame of a part file ``gt_<part>_<start>_<end>.pkl`` in its sequence (0 if unnamed)."""
+    parts = path.stem.split("_")
+    return int(parts[2]) if len(parts) == 4 and parts[2].isdigit() else 0

@@ -67,6 +67,8 @@ def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.nd
         gender=seq.gender, body_model=seq.body_model, fps=float(seq.fps), n_frames=n,
         num_betas=int(seq.betas.shape[-1]), item=item, file=seq.file, text=list(seq.text),
         origin="mocap",
+        # seconds from the start of the native recording to this sequence's first frame
+        time_origin=float(times[0] if seq.frame_times is not None else seq.extra.get("start_time", 0.0)),
         world_to_yup=np.asarray(seq.extra.get("world_to_yup", world_to_yup), dtype=float).reshape(9).tolist(),
     )
     frames = {k: np.asarray(seq.frames[k], dtype=np.float32) for k in BODY_OBJECT_ARRAYS}
