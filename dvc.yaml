@@ -79,3 +79,28 @@ stages:
         - executor
       outs:
         - data/align/${key}
+
+  markers:
+    foreach: ${sources}
+    do:
+      cmd: interact markers --source ${key}
+      deps:
+        - data/align/${key}
+        - ${body_models.root}
+        - pipeline/body
+        - pipeline/features/interaction.py
+        - pipeline/objects/assets.py
+        - stages/markers.py
+      params:
+        - markers
+        - body_models.root
+        - resample.fps
+        - seed
+        - synthetic
+        - on_error
+        - executor
+      outs:
+        - data/markers/${key}
+      metrics:
+        - metrics/markers/${key}.json:
+            cache: false
