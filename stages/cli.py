@@ -17,7 +17,7 @@ from stages.ingest import ingest
 from stages.inspect_cmd import inspect
 from stages.markers import app as markers_app
 from stages.resample import resample
-from stages.synth import synth_bodies, synth_sources
+from stages.synth import synth_bodies, synth_preview, synth_sources
 
 app = typer.Typer(
     name="interact",
@@ -53,6 +53,7 @@ def params_show(params: Path = PARAMS_OPTION) -> None:
 app.command("inspect")(inspect)
 app.command("synth-bodies", rich_help_panel="Synthetic fixture build")(synth_bodies)
 app.command("synth-sources", rich_help_panel="Synthetic fixture build")(synth_sources)
+app.command("synth-preview", rich_help_panel="Synthetic fixture build")(synth_preview)
 app.command("ingest", rich_help_panel="Data stages")(ingest)
 app.command("resample", rich_help_panel="Data stages")(resample)
 app.command("align", rich_help_panel="Data stages")(align)

@@ -97,3 +97,18 @@ def synth_sources(
                                          "faces": np.asarray(mesh.faces, np.int64)})
             console.print(f"synth-sources {source}: {len(captured)} SYNTHETIC clips at {fps:g} fps")
     console.print(f"synth-sources -> {out}")
+
+
+def synth_preview(
+    out: Path = typer.Option(Path("synthetic_preview.png"), "--out", help="PNG to write."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Draw one SYNTHETIC clip per source (body and object at a few frames) to a PNG."""
+    from pipeline.synth.preview import render_fixture_preview
+
+    params = params_or_exit(params_path)
+    bodies = params.synth.bodies_dir
+    if not (bodies / "smplx").is_dir():
+        fail(f"{bodies}: no synthetic body models; run `interact synth-bodies` first")
+    path = render_fixture_preview(bodies, out, seed=params.synth.seed)
+    console.print(f"synth-preview -> {path}")
