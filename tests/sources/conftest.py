@@ -25,8 +25,8 @@ from pipeline.body.models import body_layer, hand_pca
 from pipeline.sources.base import BodyModels, NativeSequence
 from pipeline.store import StageReader
 from pipeline.synth.clip import SynthClip
+from pipeline.synth.native import carried, write_source
 from pipeline.synth.native import chairs as synth_chairs
-from pipeline.synth.native import write_source
 from pipeline.synth.objects import CHAIR_PART_NAMES, chair_parts, object_mesh
 
 TOLERANCE_M = 1e-3
@@ -232,7 +232,8 @@ def _fixture_clips(source: str, root: Path, library: bool) -> list[SynthClip]:
     if not library:
         return _hand_made_clips(source, root)
     motions = pytest.importorskip("pipeline.synth.motions")
-    return [spec.sample(FIXTURE_FPS[source], root) for spec in motions.fixture_clips(source)]
+    # reduced to what the format carries (betas it stores, PCA hands), as synth-sources writes them
+    return [carried(source, spec.sample(FIXTURE_FPS[source], root), root) for spec in motions.fixture_clips(source)]
 
 
 def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
