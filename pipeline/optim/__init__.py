@@ -1,0 +1,13 @@
+"""The paper's unified optimisation framework: interaction correction, augmentation, filtering.
+
+Per clip: `correct_clip` (full-body then hand correction), `augment_clip` (InterAct-X
+contact-invariant augmentation), `filter_clip` (why an augmented clip must be dropped);
+their knobs in `pipeline.optim.config`. Quality figures: `pipeline.quality.clip_quality`.
+"""
+
+from pipeline.optim.augment import augment_clip
+from pipeline.optim.config import AugmentParams, CorrectParams, FilterParams
+from pipeline.optim.correct import correct_clip
+from pipeline.optim.filter import filter_clip
+
+__all__ = ["AugmentParams", "CorrectParams", "FilterParams", "augment_clip", "correct_clip", "filter_clip"]

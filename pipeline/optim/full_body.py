@@ -1,0 +1,167 @@
+"""Step 1 of correction: full-body correction, every human and object pose free.
+
+E = l_pene E_pene + l_cont E_cont + l_smooth E_smooth + l_rec E_rec + ground + foot skate
+over the body-surface sample (supplementary, "Full-Body Correction"; reference settings:
+Adam, 6D rotations, penetration and contact ramped in over the first iterations, hand
+region weighted 4, ground penetration, foot-skate term where the captured foot was
+planted). Hand poses stay as they are: the hand step, with its range-of-motion prior,
+owns them.
+
+Contact promotion over the whole body needs a choice the paper leaves open: summing
+every vertex's distance would pull the whole body onto the object and squeeze it in.
+Here E_cont closes gaps: per frame and per body part (left hand, right hand, the rest),
+the part's closest distance to the object, kept at zero once it touches, scaled by the
+part's contact indicator c_i at the input. The rest of the body keeps its contacts: where
+it was within the touch distance, its closest distance may not grow past its input value
+(the ramp would pull a forearm that merely passes near the object onto it; the reference
+settings' contact consistency term). Both this and the penetration term leave
+``contact_tolerance_m`` alone, the SDF grid's own error: without it, touching vertices
+alternate between pulled in and pushed out, and the object slides along the hand.
+Conforming the hand to the object is left to the hand step.
+
+Only (frame, vertex) pairs that are within the release distance plus ``CANDIDATE_MARGIN``
+of the object at the input enter the object terms, and only vertices near the ground the
+ground term: the rest are too far to touch anything within the few centimetres the
+reconstruction term lets a pose move. Only the vertices in some pair are skinned.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from pipeline.body.skinning import SubsetSkinner
+from pipeline.optim import losses
+from pipeline.optim.config import CorrectParams
+from pipeline.optim.loop import LoopResult, minimise
+from pipeline.optim.parametrisation import BodyPose, ObjectPose
+from pipeline.optim.runtime import ClipContext
+from pipeline.optim.skinning import FixedShapeSkinning
+from pipeline.quality.distances import object_frame, posed_object_points
+from pipeline.quality.metrics import contact_indicator
+from pipeline.quality.surface import SurfaceSample
+
+FOOT_JOINTS = (7, 8, 10, 11)
+CANDIDATE_MARGIN = 0.05  # m beyond the release distance
+GROUND_MARGIN = 0.05  # m: vertices lower than this at the input may reach the ground
+
+
+class _Gaps:
+    """E_cont of the pairs: sum over frames and parts of c * max(closest sd - allowance, 0) / frames.
+
+    Built once from which pair (P) lies in which frame and part (3, P bool) so that each
+    iteration only gathers: boolean indexing inside the loop costs a nonzero() per call
+    and a full-size zero fill per backward.
+    """
+
+    def __init__(self, pair_frame: torch.Tensor, pair_part: torch.Tensor, indicator: torch.Tensor,
+                 allowance: torch.Tensor, n_frames: int):
+        self.parts = []
+        for k in range(pair_part.shape[0]):
+            members = torch.nonzero(pair_part[k]).reshape(-1)
+            frames = pair_frame[members]
+            reached = torch.unique(frames)
+            if members.numel():
+                self.parts.append((members, frames, reached, indicator[reached, k], allowance[reached, k]))
+        self.n_frames = n_frames
+
+    def __call__(self, sd: torch.Tensor) -> torch.Tensor:
+        """sd (P,) of the pairs -> the term (scalar)."""
+        total = sd.new_zeros(())
+        for members, frames, reached, indicator, allowance in self.parts:
+            closest = torch.full((self.n_frames,), float("inf"), dtype=sd.dtype, device=sd.device)
+            closest = closest.scatter_reduce(0, frames, sd.index_select(0, members), reduce="amin")
+            gap = (closest.index_select(0, reached) - allowance).clamp_min(0.0)
+            total = total + (indicator * gap).sum()
+        return total / self.n_frames
+
+
+def _part_closest(sd: torch.Tensor, parts: torch.Tensor) -> torch.Tensor:
+    """Closest signed distance (T,3) of each part (3,K bool) over sd (T,K)."""
+    far = torch.full_like(sd, float("inf"))
+    return torch.stack([torch.where(m, sd, far).amin(dim=1) for m in parts], dim=1)
+
+
+def _parts(surface: SurfaceSample, device) -> torch.Tensor:
+    return torch.stack([torch.as_tensor(m, device=device) for m in (surface.left_hand, surface.right_hand,
+                                                                   ~surface.hands)])
+
+
+def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: CorrectParams,
+                         all_hands: SurfaceSample | None = None) -> tuple[BodyPose, ObjectPose, LoopResult]:
+    """Optimise the body and the object poses of the clip in ``ctx`` over ``surface``'s vertices.
+
+    ``all_hands``: a sample of every hand vertex, when ``surface`` holds only some: a sample's
+    closest vertex sits off the true contact by a sampling offset, which becomes part of the
+    hands' gap allowance (the hands are rigid in this step, so the offset stays).
+    """
+    p = params
+    device, dtype = ctx.device, torch.float32
+    transl, obj_t = ctx.tensors["body/transl"], ctx.tensors["object/translation"]
+    body, obj = BodyPose(ctx.rotations, transl).to(device), ObjectPose(ctx.object_rotation, obj_t).to(device)
+    verts, sd = ctx.posed(surface)  # (T,K,3), (T,K)
+    with torch.no_grad():
+        near = sd < p.contact_release_m + CANDIDATE_MARGIN
+        low = verts[..., 1] < GROUND_MARGIN
+        keep = (near | low).any(dim=0)
+    part = surface.subset(keep.cpu().numpy())
+    skinning = FixedShapeSkinning(SubsetSkinner(ctx.layer, part.ids).to(device), ctx.betas).to(device)
+    sd, near, low = sd[:, keep], near[:, keep], low[:, keep]
+    weights = torch.as_tensor(part.weights, dtype=dtype, device=device)
+    hands = torch.as_tensor(part.hands, device=device)
+    region = torch.where(hands, torch.full_like(weights, p.hand_region_weight), torch.ones_like(weights)) * weights
+    parts = _parts(part, device)
+    part_weight = torch.tensor([p.hand_region_weight, p.hand_region_weight, 1.0], dtype=dtype, device=device)
+    with torch.no_grad():
+        closest = _part_closest(sd, parts)  # (T,3)
+        offset = torch.zeros_like(closest)
+        if all_hands is not None:
+            offset = (closest - _part_closest(ctx.posed(all_hands)[1], _parts(all_hands, device))).clamp_min(0.0)
+            offset[:, 2] = 0.0
+        indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
+        indicator[:, 2] = (closest[:, 2] <= p.contact_touch_m).to(dtype)
+        indicator = indicator * part_weight
+        allowance = p.contact_tolerance_m + offset  # how far a part may stay off the object
+        allowance[:, 2] = closest[:, 2].clamp_min(p.contact_tolerance_m)
+        pair_index = torch.nonzero(near.reshape(-1)).reshape(-1)  # flat (frame, vertex) of each pair
+        pair_frame, pair_vertex = pair_index // near.shape[1], pair_index % near.shape[1]
+        pair_region = region[pair_vertex]
+        gaps = _Gaps(pair_frame, parts[:, pair_vertex], indicator, allowance, ctx.n_frames)
+        low_index = torch.nonzero(low.reshape(-1)).reshape(-1)
+        low_weight = weights[low_index % low.shape[1]]
+        _, joints = skinning(ctx.rotations, transl)
+        feet = joints[:, list(FOOT_JOINTS)]
+        step = torch.linalg.vector_norm((feet[1:] - feet[:-1])[..., [0, 2]], dim=-1)
+        planted = (step < p.foot_skate_step_m).to(dtype)
+        target_body, target_transl = body.rot6d.detach().clone(), transl.detach().clone()
+        target_obj, target_obj_t = obj.rot6d.detach().clone(), obj_t.detach().clone()
+    n_frames = ctx.n_frames
+    squared = p.reconstruction_norm == "squared"
+
+    def objective(ramp: float):
+        verts, joints = skinning(body.rotations(), body.transl)
+        obj_r = obj.rotation()
+        sd = ctx.sdf.lookup(object_frame(verts, obj_r, obj.translation).reshape(-1, 3).index_select(0, pair_index))
+        heights = verts[..., 1].reshape(-1).index_select(0, low_index)
+        terms = {
+            "penetration": ramp * p.body_penetration_weight
+            * (pair_region * (-sd - p.contact_tolerance_m).clamp_min(0.0)).sum() / n_frames,
+            "contact": ramp * p.body_contact_weight * gaps(sd),
+            "ground": p.ground_weight * (
+                (low_weight * (-heights).clamp_min(0.0)).sum() / n_frames
+                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj.translation)[..., 1])),
+            "foot_skate": p.foot_skate_weight * losses.foot_skate(joints[:, list(FOOT_JOINTS)], planted),
+            "smooth": sum(losses.smoothness(x, p.smooth_velocity_weight, p.smooth_acceleration_weight)
+                          for x in (body.rot6d, body.transl, obj.rot6d, obj.translation)),
+            "reconstruction": p.human_reconstruction_weight * (
+                losses.reconstruction(body.rot6d, target_body, squared)
+                + losses.reconstruction(body.transl, target_transl, squared))
+            + p.object_reconstruction_weight * (
+                losses.reconstruction(obj.rot6d, target_obj, squared)
+                + losses.reconstruction(obj.translation, target_obj_t, squared)),
+        }
+        return sum(terms.values()), terms
+
+    result = minimise([*body.parameters(), *obj.parameters()], objective, p.body_iterations, p.body_lr,
+                      p.divergence_factor, p.body_ramp_iterations, p.lr_anneal, p.divergence_floor,
+                      p.adam_eps, n_frames)
+    return body, obj, result

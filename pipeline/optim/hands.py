@@ -1,0 +1,71 @@
+"""Step 2 of correction: hand correction, only the hand poses free.
+
+E = l_cont E_cont + l_pene E_pene + l_smooth E_smooth + l_prior E_prior (paper, "Hand
+Correction" and supplementary): E_cont = sum_i c_i sum_j d_j[i] over every vertex j of the
+hand, c_i the contact indicator of that hand's closest distance at the step's input; E_pene
+the object SDF at the hand vertices (the cheap symmetric form of the paper's human SDF at
+object vertices); E_smooth on the hand pose; E_prior the range-of-motion limits.
+
+Only frames where a hand comes within the release distance of the object are skinned:
+elsewhere c_i = 0 and no hand vertex can penetrate, so those frames feel only the
+smoothness and the prior.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from pipeline.body.skinning import SubsetSkinner
+from pipeline.geometry.rotations import axis_angle_to_matrix
+from pipeline.optim import losses
+from pipeline.optim.config import CorrectParams
+from pipeline.optim.hand_limits import HandLimits
+from pipeline.optim.loop import LoopResult, minimise
+from pipeline.optim.runtime import ClipContext
+from pipeline.optim.skinning import HandSkinning
+from pipeline.quality.metrics import contact_indicator
+from pipeline.quality.surface import SurfaceSample
+
+
+def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: torch.Tensor, transl: torch.Tensor,
+                    object_rotation: torch.Tensor, object_translation: torch.Tensor, surface: SurfaceSample,
+                    limits: HandLimits, params: CorrectParams) -> tuple[torch.Tensor, LoopResult]:
+    """New hand poses (T,30,3) axis-angle (left 15 then right 15) for hand_pose (T,30,3), the
+    body fixed at body_rotations (T,J,3,3) local and transl (T,3), the object at R (T,3,3),
+    t (T,3); ``surface``: the hand vertices."""
+    p = params
+    device, dtype = transl.device, transl.dtype
+    skinner = SubsetSkinner(ctx.layer, surface.ids).to(device)
+    left = torch.as_tensor(surface.left_hand, device=device)
+    right = torch.as_tensor(surface.right_hand, device=device)
+    with torch.no_grad():
+        full = HandSkinning(skinner, ctx.betas, body_rotations, transl)
+        sd = ctx.sdf(full(axis_angle_to_matrix(hand_pose)), object_rotation, object_translation)
+        closest = torch.stack([sd[:, left].amin(1), sd[:, right].amin(1)], dim=1)  # (T,2)
+        indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
+        active = torch.nonzero((closest <= p.contact_release_m).any(dim=1)).reshape(-1)
+        side_weights = torch.stack([left, right]).to(dtype)  # (2,K)
+        cells = torch.as_tensor(surface.weights, dtype=dtype, device=device)
+        vertex_indicator = (indicator[active] @ side_weights) * cells  # (A,K): c_i of the vertex's hand
+    lower = torch.as_tensor(limits.lower, dtype=dtype, device=device).reshape(30, 3)
+    upper = torch.as_tensor(limits.upper, dtype=dtype, device=device).reshape(30, 3)
+    pose = torch.nn.Parameter(hand_pose.detach().clone())
+    if active.numel() == 0:
+        return pose.detach(), LoopResult(0.0, 0.0, 0, {})
+    skinning = HandSkinning(skinner, ctx.betas, body_rotations[active], transl[active]).to(device)
+    obj_r, obj_t = object_rotation[active], object_translation[active]
+    scale = active.numel() / hand_pose.shape[0]  # the object terms as means over the whole clip
+
+    def objective(ramp: float):
+        sd = ctx.sdf(skinning(axis_angle_to_matrix(pose[active])), obj_r, obj_t)
+        terms = {
+            "contact": p.hand_contact_weight * scale * (vertex_indicator * sd.abs()).sum(-1).mean(),
+            "penetration": p.hand_penetration_weight * scale * losses.penetration(sd, cells),
+            "smooth": p.hand_smooth_weight * losses.smoothness(pose),
+            "prior": p.hand_prior_weight * losses.range_of_motion(pose, lower, upper),
+        }
+        return sum(terms.values()), terms
+
+    result = minimise([pose], objective, p.hand_iterations, p.hand_lr, p.divergence_factor, anneal=p.lr_anneal,
+                      divergence_floor=p.divergence_floor, eps=p.adam_eps, gradient_scale=hand_pose.shape[0])
+    return pose.detach(), result

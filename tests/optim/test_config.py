@@ -1,0 +1,25 @@
+from __future__ import annotations
+
+import pydantic
+import pytest
+
+from pipeline.optim.config import AugmentParams, CorrectParams, FilterParams
+
+
+def test_published_values_are_the_defaults():
+    c = CorrectParams()
+    assert (c.contact_touch_m, c.contact_release_m) == (0.02, 0.10)  # paper: c_i
+    assert (c.body_iterations, c.body_lr, c.body_ramp_iterations) == (100, 0.002, 50)  # reference settings
+    assert (c.hand_region_weight, c.ground_weight, c.foot_skate_weight, c.foot_skate_step_m) == (4.0, 0.2, 2.0, 0.008)
+    assert c.hand_penetration_weight == 2.0 and 0.001 <= c.hand_lr <= 0.005
+    a = AugmentParams()
+    assert (a.iterations, a.reg_beta) == (300, 5.0)  # paper
+    assert c.device == a.device == "cpu"
+
+
+@pytest.mark.parametrize("model", [CorrectParams, AugmentParams, FilterParams])
+def test_unknown_keys_and_bad_values_fail(model):
+    with pytest.raises(pydantic.ValidationError, match="extra"):
+        model(no_such_knob=1)
+    with pytest.raises(pydantic.ValidationError):
+        model(device="tpu") if model is not FilterParams else model(max_jitter_ratio=0.5)

@@ -1,0 +1,101 @@
+"""correct_clip on SYNTHETIC clips with known truth (tests/optim/scenes.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pipeline.optim import CorrectParams, correct_clip
+from pipeline.quality.posed import POSE_KEYS
+from tests.optim.scenes import marker_error, object_error, with_artifacts
+
+ARTIFACTS = {
+    "penetration": dict(offset=-0.02),
+    "gap": dict(offset=0.03),
+    "jitter": dict(pose_noise=0.02, transl_noise=0.005, object_noise=0.005),
+    "flat hands": dict(flat_hands=True),
+}
+
+
+def _truth_error(frames, scene) -> tuple[float, float]:
+    return marker_error(frames, scene.frames, scene), object_error(frames, scene.frames, scene)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene_name", ["ball", "box"])
+def test_correction_figures_on_injected_artifacts(request, scene_name):
+    """Default iterations. Penetration, gap, contact ratio and jitter move the right way, and
+    the clip comes closer to the clean truth: the markers for the body artifacts, markers and
+    object surface points together where the object was displaced."""
+    scene = request.getfixturevalue(scene_name)
+    print(f"\n{scene_name}: figure before -> after (clean truth); truth error markers / object (mm)")
+    for name, artifact in ARTIFACTS.items():
+        clip = with_artifacts(scene, **artifact)
+        out, r = correct_clip(clip.frames, scene.betas, scene.layer, scene.assets)
+        m0, o0 = _truth_error(clip.frames, scene)
+        m1, o1 = _truth_error(out, scene)
+        print(f"  {name:11s} pen {r['before_penetration_m']:.4f}->{r['after_penetration_m']:.4f}  "
+              f"gap {r['before_hand_object_gap_m']:.4f}->{r['after_hand_object_gap_m']:.4f}  "
+              f"contact {r['before_contact_ratio']:.4f}->{r['after_contact_ratio']:.4f}  "
+              f"jitter {r['before_jitter_joints']:.2f}->{r['after_jitter_joints']:.2f} m/s^2  "
+              f"truth error {m0 * 1000:.1f}/{o0 * 1000:.1f} -> {m1 * 1000:.1f}/{o1 * 1000:.1f}  ({r['seconds']:.1f} s)")
+        assert r["status"] == "corrected"
+        if name == "penetration":
+            assert r["after_penetration_m"] < 0.3 * r["before_penetration_m"]
+        if name == "gap" or r["before_hand_object_gap_m"] > 0.005:
+            assert r["after_hand_object_gap_m"] < 0.3 * r["before_hand_object_gap_m"]
+        if name == "flat hands" and scene_name == "ball":
+            assert r["after_contact_ratio"] > 1.5 * r["before_contact_ratio"]
+        if name == "gap":
+            assert r["after_contact_ratio"] > r["before_contact_ratio"]
+        if name == "jitter":
+            assert r["after_jitter_joints"] < 0.25 * r["before_jitter_joints"] and m1 < 0.7 * m0
+        if name == "flat hands":  # a body-only artifact (the box's clean hands are flat already)
+            assert m1 < m0 if scene_name == "ball" else m1 < 0.005
+        else:
+            assert m1 + o1 < m0 + o0
+
+
+@pytest.mark.parametrize("scene_name", ["ball", "box"])
+def test_clean_clips_come_out_within_5_mm(request, scene_name):
+    scene = request.getfixturevalue(scene_name)
+    out, r = correct_clip(scene.frames, scene.betas, scene.layer, scene.assets)
+    moved, obj = marker_error(out, scene.frames, scene), object_error(out, scene.frames, scene)
+    print(f"\nclean {scene_name}: markers moved {moved * 1000:.2f} mm, object {obj * 1000:.2f} mm, "
+          f"penetration {r['after_penetration_m']:.4f} m, {r['seconds']:.1f} s")
+    assert r["status"] == "corrected" and moved < 0.005 and obj < 0.005
+    assert set(out) == set(POSE_KEYS) and all(v.dtype == np.float32 for v in out.values())
+
+
+def test_a_clip_without_contact_passes_through_untouched(box):
+    frames = {k: v.copy() for k, v in box.frames.items()}
+    frames["object/translation"][:, 0] += 2.0  # two metres to the side
+    out, r = correct_clip(frames, box.betas, box.layer, box.assets)
+    assert r["status"] == "no_contact"
+    assert all(np.array_equal(out[k], frames[k]) for k in POSE_KEYS)
+
+
+@pytest.mark.parametrize("step", ["body", "hand"])
+def test_a_diverging_optimisation_keeps_the_input_and_says_why(ball, step):
+    clip = with_artifacts(ball, offset=-0.02)
+    params = CorrectParams(body_lr=1e4, body_iterations=5) if step == "body" else \
+        CorrectParams(body_iterations=0, hand_lr=1e4, hand_iterations=5, hand_prior_weight=1e4)
+    out, r = correct_clip(clip.frames, ball.betas, ball.layer, ball.assets, params)
+    print(f"\n{step}: {r['diverged']}")
+    assert r["status"] == "diverged" and r["diverged"].startswith("full-body" if step == "body" else "hand")
+    assert all(np.array_equal(out[k], clip.frames[k]) for k in POSE_KEYS)
+    assert all(np.isfinite(v).all() for v in out.values())
+
+
+def test_smplh_clips_are_corrected_too(box_smplh):
+    clip = with_artifacts(box_smplh, offset=-0.02)
+    out, r = correct_clip(clip.frames, clip.betas, clip.layer, clip.assets, CorrectParams(hand_iterations=50))
+    assert r["status"] == "corrected" and r["after_penetration_m"] < 0.3 * r["before_penetration_m"]
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="a GPU is present: cuda runs")
+def test_asking_for_cuda_without_a_gpu_runs_on_the_cpu(box):
+    _, r = correct_clip(box.frames, box.betas, box.layer, box.assets,
+                        CorrectParams(device="cuda", body_iterations=2, hand_iterations=2))
+    assert r["device"] == "cpu" and r["status"] == "corrected"
