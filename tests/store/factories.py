@@ -4,15 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-SHAPES = {
-    "body/transl": (3,),
-    "body/global_orient": (3,),
-    "body/body_pose": (21, 3),
-    "body/left_hand_pose": (15, 3),
-    "body/right_hand_pose": (15, 3),
-    "object/rotation": (3,),
-    "object/translation": (3,),
-}
+from schemas.shards import FRAME_ARRAYS
+
+# the body and object arrays of the contract, with their trailing shapes
+SHAPES = {k: v for k, v in FRAME_ARRAYS.items() if k.startswith(("body/", "object/"))}
 
 
 def make_sequences(n_seq: int = 4, seed: int = 0, min_frames: int = 50, max_frames: int = 400):
