@@ -24,6 +24,7 @@ from pipeline.store.arrays import (
 )
 from pipeline.store.atomic import atomic_dir
 from pipeline.store.tables import REJECT_SCHEMA, check_version, read_table, write_table
+from schemas.release import ReleaseManifest
 from schemas.shards import (
     FRAME_ARRAYS,
     REQUIRED_COLUMNS,
@@ -312,7 +313,10 @@ class StageReader:
         return read_table(self.path / REJECTS)
 
     def manifest(self) -> StageManifest:
-        return StageManifest.model_validate_json((self.path / MANIFEST).read_text())
+        """The stage manifest; a release folder's is the richer `ReleaseManifest`."""
+        data = json.loads((self.path / MANIFEST).read_text())
+        model = ReleaseManifest if data.get("stage") == "release" else StageManifest
+        return model.model_validate(data)
 
     def _row_index(self, seq_id: str) -> int:
         try:
