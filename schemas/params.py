@@ -13,6 +13,11 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+# annotate / split are defined beside the code that reads them (one definition each)
+from pipeline.split.config import SplitParams
+from pipeline.text.config import AnnotateParams
+from schemas.optim import AugmentParams, CorrectParams, FilterParams
+
 SOURCE_NAMES = ("grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd")
 TASKS = ("t2i", "a2i", "o2h", "h2o", "p2f", "imitation")
 
@@ -73,6 +78,13 @@ class AlignParams(_Section):
     """Sources in a camera frame whose ground plane is levelled from the data (ground normal)."""
     ground_frames: int = Field(30, ge=0)
     """Frames at the start whose lowest body/object vertex defines y = 0 (0 = all frames)."""
+    ground_sample_frames: int = Field(100, ge=2, le=100000)
+    """Frames per sequence (spread evenly) whose vertices feed the ground-plane fit of its
+    camera set-up (tilt_correction sources; all sequences of a set-up are pooled)."""
+    ground_contact_band: float = Field(1e-4, ge=0.0, le=0.1)
+    """m: per body or object and frame, the vertices this close to its lowest one are its contacts."""
+    ground_inlier: float = Field(0.005, gt=0.0, le=0.1)
+    """m: contacts this close to the fitted ground plane support it (farther: not touching)."""
     clip_max_frames: int = Field(400, ge=2)
     """No clip is longer than this (frames at the target fps)."""
     clip_target_frames: int = Field(300, ge=2)
@@ -113,6 +125,18 @@ class MarkerParams(_Section):
     """Object assets are computed once per mesh and kept here (content-addressed)."""
 
 
+
+class ReleaseParams(_Section):
+    version: str = Field("1.0", min_length=1)
+    """Dataset version written into each release's manifest.json."""
+    normalise: list[str] = ["markers", "joints", "features/*", "object/rotation", "object/translation"]
+    """Frame arrays (names or fnmatch patterns) that get train-split mean/std per task."""
+    std_floor: float = Field(1e-5, gt=0, le=1)
+    """std below this is stored as this, so constant features divide by it, not by 0."""
+    quality_dir: Path = Path("metrics/quality")
+    """Per-source quality figures (<source>.json, keys raw/corrected/augmented); absent is noted."""
+
+
 class Params(_Section):
     """The whole of params.yaml."""
 
@@ -134,6 +158,12 @@ class Params(_Section):
     resample: ResampleParams = ResampleParams()
     align: AlignParams = AlignParams()
     markers: MarkerParams = MarkerParams()
+    correct: CorrectParams = CorrectParams()
+    augment: AugmentParams = AugmentParams()
+    filter: FilterParams = FilterParams()
+    annotate: AnnotateParams = AnnotateParams()
+    split: SplitParams = SplitParams()
+    release: ReleaseParams = ReleaseParams()
 
     @field_validator("sources")
     @classmethod
@@ -175,6 +205,8 @@ def _message(err: ValidationError, path: str, model: type[BaseModel]) -> str:
         loc = tuple(x for x in e["loc"] if not (isinstance(x, str) and x.startswith("function-")))
         key = ".".join(str(x) for x in loc) or "<top level>"
         value = e.get("input")
+        if "api_key_env" in loc:  # a key pasted where its variable's NAME belongs is never echoed
+            value = "<hidden>"
         if e["type"] == "extra_forbidden":
             lines.append(f"{path}: unknown key '{key}' (value {value!r}); allowed keys here: "
                          f"{_allowed(model, loc) or 'see schemas/params.py'}")

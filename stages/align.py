@@ -1,7 +1,15 @@
-"""Stage ``align@<source>``: one y-up world, ground at y = 0, cut into clips."""
+"""Stage ``align@<source>``: one y-up world, ground at y = 0, cut into clips.
+
+Two passes over the sequences where the source is in ``align.tilt_correction``: the first
+collects each sequence's possible ground contacts, the stage fits one ground plane per
+camera set-up (the ingest row's ``setup``; a sequence without one is its own set-up), the
+second levels every sequence with its set-up's plane and cuts it into clips - at the
+segments of ``sources.<source>.annotations`` where a file names the sequence, else evenly.
+"""
 
 from __future__ import annotations
 
+from collections import defaultdict
 from functools import lru_cache
 from pathlib import Path
 
@@ -17,9 +25,14 @@ from pipeline.exec.stage_loop import (
     open_reader,
     run_sequence_stage,
 )
-from pipeline.motion.align import align_sequence
-from pipeline.motion.clips import even_cuts
-from stages.common import PARAMS_OPTION, executor_from, fail, params_or_exit, stage_dir
+from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
+from pipeline.motion.clips import annotated_cuts, even_cuts
+from pipeline.store import StageReader
+from pipeline.text.annotations import Annotations, clip_name, read_file, read_folder
+from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+
+# Annotation file suffix -> format (InterAct text#start#end CSV, HumanML3D text files).
+ANNOTATION_FORMATS = {".csv": "interact", ".txt": "humanml3d"}
 
 
 @lru_cache(maxsize=8)
@@ -30,38 +43,133 @@ def _layer(root: str, family: str, gender: str, num_betas: int, subject_key: str
     return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
 
 
-def align_worker(task: SequenceTask) -> SequenceResult:
-    cfg = task.config
-    row, frames, statics = load_sequence(task)
-    reader = open_reader(task.in_dir)
-    key = f"v_template/{row['subject']}"
-    has_template = key in _static_keys(task.in_dir)
-    num_betas = int(row.get("num_betas") or 16) if not has_template else 10
-    layer = _layer(cfg["body_models_root"], row["body_model"], row["gender"], max(num_betas, 1),
-                   key if has_template else None, task.in_dir)
-    obj = reader.objects().get(row["object"], {}).get("vertices")
-    aligned, how = align_sequence(
-        frames, statics["betas"][: layer.num_betas], layer, obj,
-        np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3), cfg["level_ground"], cfg["ground_frames"],
-    )
-    result = SequenceResult()
-    for a, b in even_cuts(row["n_frames"], cfg["clip_max_frames"], cfg["clip_target_frames"]):
-        clip_id = f"{task.seq_id}_{a}"
-        if b - a < cfg["min_clip_frames"]:
-            result.rejects.append((clip_id, f"clip of {b - a} frames is shorter than align.min_clip_frames"))
-            continue
-        clip = {k: np.asarray(v)[a:b] for k, v in aligned.items()}
-        clip["time"] = clip["time"] - clip["time"][0]
-        clip_row = {**row, "seq_id": clip_id, "sequence": task.seq_id, "n_frames": b - a,
-                    "clip_start": a, "tilt_deg": how.tilt_deg, "ground_offset": how.ground_offset}
-        result.outputs.append((clip_row, clip, statics))
-    return result
-
-
 @lru_cache(maxsize=4)
 def _static_keys(in_dir: str) -> frozenset[str]:
     group = open_reader(in_dir).statics()
     return frozenset(f"{g}/{k}" for g, sub in group.groups() for k, _ in sub.arrays())
+
+
+def _sequence(task: SequenceTask):
+    """(row, frames, statics, layer, betas, object template) of the task's sequence."""
+    row, frames, statics = load_sequence(task)
+    key = f"v_template/{row['subject']}"
+    has_template = key in _static_keys(task.in_dir)
+    num_betas = int(row.get("num_betas") or 16) if not has_template else 10
+    layer = _layer(task.config["body_models_root"], row["body_model"], row["gender"], max(num_betas, 1),
+                   key if has_template else None, task.in_dir)
+    obj = open_reader(task.in_dir).objects().get(row["object"], {}).get("vertices")
+    return row, frames, statics, layer, statics["betas"][: layer.num_betas], obj
+
+
+def setup_key(row: dict) -> str:
+    """The camera set-up whose sequences share one ground plane: the ingest row's ``setup``,
+    else the native item (pieces of one recording share it)."""
+    return str(row.get("setup") or f"item {row.get('item') or row['seq_id']}")
+
+
+def ground_worker(task: SequenceTask) -> GroundCandidates:
+    cfg = task.config
+    row, frames, _, layer, betas, obj = _sequence(task)
+    return ground_candidates(frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
+                             cfg["ground_sample_frames"], cfg["ground_contact_band"], cfg["ground_inlier"],
+                             row["fps"], row.get("source_fps"))
+
+
+def align_worker(task: SequenceTask) -> SequenceResult:
+    cfg = task.config
+    row, frames, statics, layer, betas, obj = _sequence(task)
+    ground = cfg["ground"].get(setup_key(row)) if cfg["level_ground"] else None
+    aligned, how = align_sequence(
+        frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
+        None if ground is None else np.asarray(ground["normal"]), cfg["ground_frames"],
+    )
+    result = SequenceResult(rejects=list(cfg["annotation_issues"].get(task.seq_id, [])))
+    segments = cfg["segments"].get(task.seq_id, [])
+    cuts = annotated_cuts(segments, row["n_frames"], row["fps"]) if segments else \
+        [(a, b, "") for a, b in even_cuts(row["n_frames"], cfg["clip_max_frames"], cfg["clip_target_frames"])]
+    starts = [a for a, _, _ in cuts]
+    for a, b, segment in cuts:
+        clip_id = f"{task.seq_id}_{a}" if starts.count(a) == 1 else f"{task.seq_id}_{a}_{b}"
+        if b - a < cfg["min_clip_frames"]:
+            what = f"segment {segment}" if segment else "clip"
+            result.rejects.append((clip_id, f"{what} of {b - a} frames is shorter than align.min_clip_frames"))
+            continue
+        clip = {k: np.asarray(v)[a:b] for k, v in aligned.items()}
+        clip["time"] = clip["time"] - clip["time"][0]
+        clip_row = {**row, "seq_id": clip_id, "sequence": task.seq_id, "n_frames": b - a,
+                    "clip_start": a, "clip_stop": b, "segment": segment,
+                    "tilt_deg": how.tilt_deg, "ground_offset": how.ground_offset,
+                    "ground_setup": setup_key(row) if ground is not None else "",
+                    "ground_sequences": int(ground["sequences"]) if ground is not None else 0,
+                    "ground_determined": bool(ground["determined"]) if ground is not None else False}
+        result.outputs.append((clip_row, clip, statics))
+    return result
+
+
+def setup_planes(reader: StageReader, in_dir: Path, params, config: dict) -> dict[str, dict]:
+    """First pass: one ground plane per camera set-up of ``reader``'s sequences.
+
+    A sequence whose candidates fail here is left out of its set-up's pool; the second
+    pass meets the same error and rejects it."""
+    tasks = [SequenceTask(str(in_dir.resolve()), sid, config) for sid in reader.seq_ids]
+    pools: dict[str, list[GroundCandidates]] = defaultdict(list)
+    for outcome in executor_from(params).map(ground_worker, tasks, f"align ground {reader.manifest().source}"):
+        if outcome.ok:
+            pools[setup_key(reader.row(outcome.item.seq_id))].append(outcome.value)
+    planes = {}
+    for key in sorted(pools):
+        plane = setup_plane(pools[key], config["ground_contact_band"], config["ground_inlier"])
+        planes[key] = {"normal": plane.normal.tolist(), "determined": plane.determined,
+                       "sequences": len(pools[key])}
+        note = "" if plane.determined else " (undetermined: contacts along a line; not levelled)"
+        console.print(f"align: set-up {key}: {len(pools[key])} sequences, {plane.n_inliers} contacts, "
+                      f"tilt {plane.tilt_deg():.3f} deg{note}", highlight=False)
+    return planes
+
+
+def read_annotations(path: Path, durations: dict[str, float]) -> dict[str, Annotations]:
+    """Annotation files under ``path`` (one file, or a folder's .csv and .txt files) keyed
+    by `clip_name` (the sequence or clip the file annotates); ``durations`` (name -> s)
+    makes a range past the end of its sequence an issue."""
+    path = Path(path)
+    if path.is_file():
+        fmt = ANNOTATION_FORMATS.get(path.suffix.lower())
+        if fmt is None:
+            raise ValueError(f"{path}: annotation file suffix {path.suffix!r}: expected one of "
+                             f"{sorted(ANNOTATION_FORMATS)} (.csv: text#start#end, .txt: caption#tokens#start#end)")
+        return {clip_name(path): read_file(path, fmt, durations.get(clip_name(path)))}
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path}: annotation file or folder not found (sources.<source>.annotations)")
+    out: dict[str, Annotations] = {}
+    for suffix, fmt in ANNOTATION_FORMATS.items():
+        for name, found in read_folder(path, fmt, durations, pattern=f"*{suffix}").items():
+            out.setdefault(name, Annotations()).extend(found)
+    return out
+
+
+def sequence_segments(reader: StageReader, path: Path) -> tuple[dict[str, list], dict[str, list], int]:
+    """seq_id -> [(start s, end s, "<file>:<line>")] of the annotation lines with a time
+    range in the file named after the sequence, seq_id -> [(item, reason)] of that file's
+    lines that were not read, and how many files named a sequence.
+
+    Files named after no sequence of ``reader`` (e.g. per-clip HumanML3D files) are the
+    annotate stage's to attach; align cuts nothing at them."""
+    by_name = {sid.split("/", 1)[-1]: sid for sid in reader.seq_ids}
+    durations = {name: reader.row(sid)["n_frames"] / reader.row(sid)["fps"] for name, sid in by_name.items()}
+    segments: dict[str, list] = {}
+    issues: dict[str, list] = {}
+    files = 0
+    for name, found in sorted(read_annotations(path, durations).items()):
+        sid = by_name.get(name)
+        if sid is None:
+            continue
+        files += 1
+        kept = [(r.start, r.end, f"{r.file}:{r.line}") for r in found.records if not r.whole]
+        if kept:
+            segments[sid] = kept
+        if found.issues:
+            issues[sid] = [(f"{i.file}:{i.line}", f"annotation line skipped: {i}") for i in found.issues]
+    return segments, issues, files
 
 
 def align(
@@ -70,22 +178,34 @@ def align(
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/align/<source>)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
-    """Rotate to y-up, level tilted camera frames, put the ground at y = 0, cut into clips."""
+    """Rotate to y-up, level camera frames by one ground plane per camera set-up, put the
+    ground at y = 0, cut into clips (at sources.<source>.annotations segments, else evenly)."""
     params = params_or_exit(params_path)
     cfg = params.align
+    in_dir = Path(in_dir or stage_dir(params, "resample", source))
     config = dict(
         body_models_root=str(params.body_models.root),
         level_ground=source in cfg.tilt_correction, ground_frames=cfg.ground_frames,
+        ground_sample_frames=cfg.ground_sample_frames, ground_contact_band=cfg.ground_contact_band,
+        ground_inlier=cfg.ground_inlier,
         clip_max_frames=cfg.clip_max_frames, clip_target_frames=cfg.clip_target_frames,
-        min_clip_frames=cfg.min_clip_frames,
+        min_clip_frames=cfg.min_clip_frames, ground={}, segments={}, annotation_issues={},
     )
     try:
+        reader = StageReader(in_dir)
+        if config["level_ground"]:
+            config["ground"] = setup_planes(reader, in_dir, params, config)
+        annotations = params.sources[source].annotations if source in params.sources else None
+        if annotations is not None:
+            config["segments"], config["annotation_issues"], files = sequence_segments(reader, Path(annotations))
+            console.print(f"align {source}: {files} annotation files name a sequence; "
+                          f"{sum(map(len, config['segments'].values()))} segments, "
+                          f"{sum(map(len, config['annotation_issues'].values()))} lines skipped", highlight=False)
         run_sequence_stage(
-            stage="align", source=source,
-            in_dir=in_dir or stage_dir(params, "resample", source),
+            stage="align", source=source, in_dir=in_dir,
             out_dir=out_dir or stage_dir(params, "align", source),
             worker=align_worker, executor=executor_from(params), config=config,
             on_error=params.on_error,
         )
-    except (StageFailed, FileNotFoundError) as err:
+    except (StageFailed, FileNotFoundError, ValueError) as err:
         fail(str(err))

@@ -12,11 +12,19 @@ import typer
 from rich.console import Console
 
 from stages.align import align
+from stages.annotate import annotate
+from stages.augment import augment
+from stages.card import card
 from stages.common import PARAMS_OPTION, params_or_exit
+from stages.correct import correct
+from stages.filter import filter_stage
 from stages.ingest import ingest
 from stages.inspect_cmd import inspect
 from stages.markers import app as markers_app
+from stages.release import release
+from stages.render import render
 from stages.resample import resample
+from stages.split import split
 from stages.synth import synth_bodies, synth_preview, synth_sources
 
 app = typer.Typer(
@@ -58,6 +66,14 @@ app.command("ingest", rich_help_panel="Data stages")(ingest)
 app.command("resample", rich_help_panel="Data stages")(resample)
 app.command("align", rich_help_panel="Data stages")(align)
 app.add_typer(markers_app, name="markers", rich_help_panel="Data stages")
+app.command("annotate", rich_help_panel="Data stages")(annotate)
+app.command("split", rich_help_panel="Data stages")(split)
+app.command("release", rich_help_panel="Data stages")(release)
+app.command("render", rich_help_panel="Tools")(render)
+app.command("card", rich_help_panel="Release")(card)
+app.command("correct", rich_help_panel="Data stages")(correct)
+app.command("augment", rich_help_panel="Data stages")(augment)
+app.command("filter", rich_help_panel="Data stages")(filter_stage)
 
 
 if __name__ == "__main__":

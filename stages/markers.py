@@ -15,7 +15,7 @@ import typer
 from pipeline.body.correspond import correspond, correspondence_error, load_correspondence
 from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import BodyModelError, body_layer
-from pipeline.body.skinning import SubsetSkinner, full_pose
+from pipeline.body.skinning import SubsetSkinner
 from pipeline.exec.stage_loop import (
     SequenceResult,
     SequenceTask,
@@ -24,16 +24,12 @@ from pipeline.exec.stage_loop import (
     open_reader,
     run_sequence_stage,
 )
-from pipeline.features.interaction import FeatureConfig, interaction_features
+from pipeline.features.clip import body_shape, derived_arrays
+from pipeline.features.interaction import FeatureConfig
 from pipeline.geometry.bps import bps_basis, load_bps_basis
-from pipeline.motion.canonical import canonical_frame
-from pipeline.motion.world import transform_sequence
 from pipeline.objects.assets import AssetConfig, object_assets
 from pipeline.store import StageReader
 from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
-
-# the 52 joints both families share: 22 body + 2 x 15 hand (SMPL-X's jaw and eyes dropped)
-SHARED_JOINTS = {"smplh": list(range(52)), "smplx": list(range(22)) + list(range(25, 55))}
 
 app = typer.Typer(
     help="Stage markers@<source> (`interact markers --source S`) and marker tools (`interact markers correspond`).",
@@ -41,42 +37,37 @@ app = typer.Typer(
 
 
 @lru_cache(maxsize=8)
+def clip_layer(root: str, family: str, gender: str, num_betas: int, template_key: str | None, in_dir: str):
+    """The float32 body layer of a clip (`pipeline.features.clip.body_shape` gives num_betas
+    and template_key; the subject's v_template is read from ``in_dir``'s statics)."""
+    v_template = None
+    if template_key is not None:
+        v_template = np.asarray(open_reader(in_dir).statics()[template_key][...])
+    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
+
+
+@lru_cache(maxsize=8)
 def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
              subject_key: str | None, in_dir: str) -> SubsetSkinner:
-    v_template = None
-    if subject_key is not None:
-        v_template = np.asarray(open_reader(in_dir).statics()[subject_key][...])
-    layer = body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
+    layer = clip_layer(root, family, gender, num_betas, subject_key, in_dir)
     return SubsetSkinner(layer, load_marker_set(marker_set).ids)
 
 
-def markers_worker(task: SequenceTask) -> SequenceResult:
-    cfg = task.config
-    row, frames, statics = load_sequence(task)
+def clip_derived(frames: dict, row: dict, statics: dict, cfg: dict, in_dir: str) -> tuple[dict, dict]:
+    """Markers, joints, features (frame arrays) and canonical frame (statics) of one clip as
+    this stage computes them; ``cfg`` is the stage config of `markers` (also the correct and
+    augment stages', which recompute them after changing poses)."""
     family = row["body_model"]
-    key = f"v_template/{row['subject']}"
-    has_template = key in cfg["template_keys"]
-    num_betas = 10 if has_template else int(row.get("num_betas") or 16)
-    skinner = _skinner(cfg["body_models_root"], family, row["gender"], num_betas,
-                       cfg["sets"][family], key if has_template else None, task.in_dir)
-    t = {k: torch.as_tensor(np.asarray(v)) for k, v in frames.items()}
-    with torch.no_grad():
-        markers, joints = skinner(torch.as_tensor(statics["betas"][:num_betas]), full_pose(t, family),
-                                  t["body/transl"])
-    markers, joints = markers.numpy(), joints[:, SHARED_JOINTS[family]].numpy()
-    R, tr = canonical_frame(frames["body/global_orient"][0], joints[0, 0])
-    canon = transform_sequence(frames, R, tr, np.zeros(3))  # object pose only is used from here
-    feats = interaction_features(
-        torch.as_tensor(markers @ R.T + tr), torch.as_tensor(canon["object/rotation"]),
-        torch.as_tensor(canon["object/translation"]),
-        torch.as_tensor(cfg["sample_points"][row["object"]]), FeatureConfig(**cfg["features"]),
-    )
-    out = dict(frames)
-    out["markers"] = markers
-    out["joints"] = joints
-    out.update({f"features/{k}": v.numpy().astype(np.float32) for k, v in feats.items()})
-    seq_statics = {**statics, "canonical_rotation": R, "canonical_translation": tr}
-    return SequenceResult(outputs=[(row, out, seq_statics)])
+    num_betas, key = body_shape(row, cfg["template_keys"])
+    skinner = _skinner(cfg["body_models_root"], family, row["gender"], num_betas, cfg["sets"][family], key, in_dir)
+    return derived_arrays(frames, statics["betas"][:num_betas], skinner, family,
+                          cfg["sample_points"][row["object"]], FeatureConfig(**cfg["features"]))
+
+
+def markers_worker(task: SequenceTask) -> SequenceResult:
+    row, frames, statics = load_sequence(task)
+    arrays, canonical = clip_derived(frames, row, statics, task.config, task.in_dir)
+    return SequenceResult(outputs=[(row, {**frames, **arrays}, {**statics, **canonical})])
 
 
 def _basis(params) -> np.ndarray:
@@ -136,15 +127,7 @@ def markers(
             bad_objects[name] = str(err)
     for why in bad_objects.values():
         console.print(f"[yellow]rejected object[/yellow] {why}", highlight=False)
-    statics = reader.statics()
-    template_keys = sorted(f"{g}/{k}" for g, sub in statics.groups() for k, _ in sub.arrays())
-    config = dict(
-        body_models_root=str(params.body_models.root), sets=dict(m.sets), template_keys=template_keys,
-        sample_points={k: v["sample_points"] for k, v in objects.items()},
-        features=dict(foot_markers=tuple(_foot_markers(m.sets)), contact_markers=tuple(_contact_markers(m.sets)),
-                      contact_height=m.foot_contact_height, contact_speed=m.foot_contact_speed,
-                      fps=params.resample.fps),
-    )
+    config = derived_config(params, reader, objects)
     for family in {r for r in reader.index.column("body_model").to_pylist()}:
         try:
             body_layer(params.body_models.root, family, "neutral")
@@ -167,6 +150,20 @@ def markers(
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     console.print(f"markers {source}: {writer.n_sequences} clips, {writer.n_rejected} rejected -> {out}")
+
+
+def derived_config(params, reader: StageReader, objects: dict[str, dict]) -> dict:
+    """The settings `clip_derived` needs for the clips of ``reader`` (objects: name -> assets)."""
+    m = params.markers
+    statics = reader.statics()
+    return dict(
+        body_models_root=str(params.body_models.root), sets=dict(m.sets),
+        template_keys=sorted(f"{g}/{k}" for g, sub in statics.groups() for k, _ in sub.arrays()),
+        sample_points={k: v["sample_points"] for k, v in objects.items()},
+        features=dict(foot_markers=tuple(_foot_markers(m.sets)), contact_markers=tuple(_contact_markers(m.sets)),
+                      contact_height=m.foot_contact_height, contact_speed=m.foot_contact_speed,
+                      fps=params.resample.fps),
+    )
 
 
 def _foot_markers(sets: dict[str, str]) -> list[int]:

@@ -2,11 +2,13 @@
 
 Without annotations a sequence of n frames becomes k equal clips with k the smallest count
 that keeps every clip at most ``max_frames`` and the average near ``target_frames``.
+With annotations each annotated frame range becomes one clip, whatever its length.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 
 def even_cuts(n_frames: int, max_frames: int = 400, target_frames: int = 300) -> list[tuple[int, int]]:
@@ -26,3 +28,18 @@ def segment_cuts(segments: list[tuple[int, int]], n_frames: int) -> list[tuple[i
         if b > a:
             out.append((a, b))
     return out
+
+
+def annotated_cuts(segments: Sequence[tuple[float, float, str]], n_frames: int, fps: float
+                   ) -> list[tuple[int, int, str]]:
+    """[(start, stop, label)] frame ranges of annotated segments [(start s, end s, label)].
+
+    Seconds become frames at ``fps`` (rounded); ranges are clipped to the sequence and
+    empty ones dropped; several segments on the same frames (paraphrases) give one cut,
+    labelled by the first of them. Sorted by (start, stop).
+    """
+    out: dict[tuple[int, int], str] = {}
+    for start, end, label in segments:
+        for cut in segment_cuts([(round(start * fps), round(end * fps))], n_frames):
+            out.setdefault(cut, label)
+    return [(a, b, out[(a, b)]) for a, b in sorted(out)]

@@ -2,7 +2,7 @@
 
 Per clip: `correct_clip` (full-body then hand correction), `augment_clip` (InterAct-X
 contact-invariant augmentation), `filter_clip` (why an augmented clip must be dropped);
-their knobs in `pipeline.optim.config`. Quality figures: `pipeline.quality.clip_quality`.
+their knobs in `schemas.optim` (the params.yaml sections correct, augment, filter). Quality figures: `pipeline.quality.clip_quality`.
 """
 
 from pipeline.optim.augment import augment_clip

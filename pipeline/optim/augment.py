@@ -30,13 +30,12 @@ import time
 import numpy as np
 import torch
 
-from pipeline.body.skinning import SubsetSkinner
+from pipeline.body.skinning import FixedShapeSkinning, SubsetSkinner
 from pipeline.optim import losses
 from pipeline.optim.config import AugmentParams
 from pipeline.optim.loop import minimise
 from pipeline.optim.parametrisation import BODY_JOINTS, BodyPose
 from pipeline.optim.runtime import ClipContext, prepare
-from pipeline.optim.skinning import FixedShapeSkinning
 from pipeline.quality.clip import clip_quality
 from pipeline.quality.distances import posed_object_points
 from pipeline.quality.posed import POSE_KEYS

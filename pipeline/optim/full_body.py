@@ -29,13 +29,12 @@ from __future__ import annotations
 
 import torch
 
-from pipeline.body.skinning import SubsetSkinner
+from pipeline.body.skinning import FixedShapeSkinning, SubsetSkinner
 from pipeline.optim import losses
 from pipeline.optim.config import CorrectParams
 from pipeline.optim.loop import LoopResult, minimise
 from pipeline.optim.parametrisation import BodyPose, ObjectPose
 from pipeline.optim.runtime import ClipContext
-from pipeline.optim.skinning import FixedShapeSkinning
 from pipeline.quality.distances import object_frame, posed_object_points
 from pipeline.quality.metrics import contact_indicator
 from pipeline.quality.surface import SurfaceSample

@@ -1,89 +1,31 @@
-"""Skinning of a vertex subset for one fixed body shape, as the optimisation loops need it.
+"""Hand-step skinning for the optimisers: new finger rotations on a fixed body.
 
-While poses are optimised the betas stay fixed, so the shaped rest vertices and joints are
-computed once. Linear blend skinning ``v_k = sum_j W_kj (R_j v_k + t_j)`` is linear in the
-per-joint affine maps ``[R_j | t_j]``, so the weights times the homogeneous rest vertices
-fold into one sparse matrix (K, 4J) with at most 4 x (joints per vertex) entries per row:
-each iteration costs one forward kinematics and one sparse product, instead of blending a
-(K,J) weight matrix into per-vertex 3x3 maps. `HandSkinning` goes further for the hand
-step, where the body is fixed: it composes only the finger chains onto the fixed wrists.
-Both read the subset's buffers from `pipeline.body.skinning.SubsetSkinner` and agree with
-it to float precision (tests/optim/test_skinning.py); pose correctives (real models) take
-the general per-vertex blend.
+While the hands are refined the body pose and shape stay fixed, so only the 30 finger
+joints move: `HandSkinning` composes the two finger chains onto the fixed, posed wrists
+and blends only the finger joints' maps, with the fixed joints' contribution computed
+once. The skinning math itself (forward kinematics, folded weights, pose correctives)
+is `pipeline.body`'s, as is `FixedShapeSkinning` for whole-body steps; it agrees with
+`pipeline.body.skinning.SubsetSkinner` to float precision (tests/optim/test_skinning.py).
 """
 
 from __future__ import annotations
 
-import warnings
-
 import torch
 
 from pipeline.body.kinematics import forward_kinematics, tree_levels
-from pipeline.body.skinning import SubsetSkinner
+from pipeline.body.skinning import (
+    FixedShapeSkinning,
+    SubsetSkinner,
+    blend_folded,
+    blend_points,
+    folded_weights,
+    joint_maps,
+    pose_offsets,
+    shaped_rest,
+)
 from pipeline.quality.surface import WRISTS, hand_joint_ids
 
-
-def shaped_rest(skinner: SubsetSkinner, betas: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Shaped rest vertices (K,3) and joints (J,3) of ``skinner``'s subset for betas (B,)."""
-    b = betas.to(skinner.v_template).reshape(-1)
-    if b.shape[0] < skinner.num_betas:
-        b = torch.nn.functional.pad(b, (0, skinner.num_betas - b.shape[0]))
-    b = b[: skinner.num_betas]
-    vertices = skinner.v_template + torch.einsum("b,kcb->kc", b, skinner.shapedirs)
-    joints = skinner.joints_template + torch.einsum("b,jcb->jc", b, skinner.joints_shapedirs)
-    return vertices, joints
-
-
-def folded_weights(weights: torch.Tensor, rest: torch.Tensor) -> torch.Tensor:
-    """Sparse CSR (K, 4J): entry (k, 4j + d) = W_kj * [rest_k, 1]_d, for weights (K,J), rest (K,3)."""
-    homogeneous = torch.cat([rest, torch.ones_like(rest[:, :1])], dim=1)  # (K,4)
-    dense = (weights[:, :, None] * homogeneous[:, None, :]).reshape(weights.shape[0], -1)
-    with warnings.catch_warnings():  # "sparse CSR support is in beta": the product used here is stable
-        warnings.filterwarnings("ignore", message="Sparse CSR tensor support is in beta")
-        return dense.to_sparse_csr()
-
-
-def blend_affine(folded: torch.Tensor, rotations: torch.Tensor, translations: torch.Tensor) -> torch.Tensor:
-    """Skinned vertices (N,K,3) from folded weights (K,4J) and joint maps R (N,J,3,3), t (N,J,3)."""
-    n, n_joints = rotations.shape[:2]
-    affine = torch.cat([rotations, translations[..., None]], dim=-1)  # (N,J,3,4)
-    rhs = affine.permute(1, 3, 0, 2).reshape(n_joints * 4, n * 3)  # row 4j+d, column 3n+c
-    return (folded @ rhs).reshape(-1, n, 3).transpose(0, 1)
-
-
-def _pose_feature(rotations: torch.Tensor) -> torch.Tensor:
-    """smplx's pose-corrective feature (N, 9(J-1)) of local rotations (N,J,3,3)."""
-    ident = torch.eye(3, dtype=rotations.dtype, device=rotations.device)
-    return (rotations[:, 1:] - ident).reshape(rotations.shape[0], -1)
-
-
-class FixedShapeSkinning(torch.nn.Module):
-    """Posed subset vertices and joints for local rotations, with betas fixed at construction."""
-
-    def __init__(self, skinner: SubsetSkinner, betas: torch.Tensor):
-        super().__init__()
-        with torch.no_grad():
-            rest, joints = shaped_rest(skinner, betas)
-        self.register_buffer("rest", rest)
-        self.register_buffer("joints_rest", joints)
-        self.register_buffer("parents", skinner.parents.clone())
-        self.register_buffer("weights", skinner.weights.clone())
-        self.register_buffer("posedirs", skinner.posedirs.clone())
-        self.folded = folded_weights(skinner.weights, rest)
-        self.levels = tree_levels(self.parents)
-        self.has_correctives = skinner.has_correctives
-
-    def forward(self, rotations: torch.Tensor, transl: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """rotations (N,J,3,3) local, global orient first; transl (N,3) -> verts (N,K,3), joints (N,J,3)."""
-        n = rotations.shape[0]
-        joints = self.joints_rest.expand(n, -1, -1)
-        posed, world_r, world_t = forward_kinematics(rotations, joints, self.parents, self.levels)
-        verts = blend_affine(self.folded.to(rotations.device), world_r, world_t)
-        if self.has_correctives:
-            offsets = (_pose_feature(rotations) @ self.posedirs).reshape(n, -1, 3)
-            blended = (self.weights @ world_r.reshape(n, -1, 9)).reshape(n, -1, 3, 3)
-            verts = verts + torch.einsum("nkcd,nkd->nkc", blended, offsets)
-        return verts + transl[:, None], posed + transl[:, None]
+__all__ = ["FixedShapeSkinning", "HandSkinning", "shaped_rest"]
 
 
 class HandSkinning(torch.nn.Module):
@@ -108,8 +50,7 @@ class HandSkinning(torch.nn.Module):
         self.levels = tree_levels(self.local_parents)
         with torch.no_grad():
             rest, joints = shaped_rest(skinner, betas)
-            posed, world_r, world_t = forward_kinematics(
-                body_rotations, joints.expand(n, -1, -1), skinner.parents, tree_levels(skinner.parents))
+            posed, world_r, world_t = forward_kinematics(body_rotations, joints, skinner.parents)
             fixed = [j for j in range(n_joints) if j not in set(self.fingers)]
             weights = skinner.weights
             self.has_correctives = skinner.has_correctives
@@ -121,9 +62,10 @@ class HandSkinning(torch.nn.Module):
                 self.register_buffer("fixed_r", world_r)
                 self.register_buffer("fixed_t", world_t)
             else:
-                constant = blend_affine(folded_weights(weights[:, fixed], rest), world_r[:, fixed], world_t[:, fixed])
+                constant = blend_folded(folded_weights(weights[:, fixed], rest, sparse=True),
+                                        joint_maps(world_r[:, fixed], world_t[:, fixed])).permute(2, 0, 1)
                 self.register_buffer("constant", constant + transl[:, None])
-            self.folded = folded_weights(weights[:, self.fingers], rest)
+            self.folded = folded_weights(weights[:, self.fingers], rest, sparse=True)
         wrists = list(WRISTS)
         # the per-hand sub-trees: node 0 = the wrist (its posed world rotation), nodes 1..15
         # the fingers with their shaped rest joints shifted so the wrist sits where it is posed
@@ -140,19 +82,18 @@ class HandSkinning(torch.nn.Module):
         n = self.n
         local = finger_rotations.reshape(n, 2, 15, 3, 3).transpose(0, 1).reshape(2 * n, 15, 3, 3)
         rotations = torch.cat([self.wrist_r[:, None], local], dim=1)
-        world_t, world_r, _ = forward_kinematics(rotations, self.tree_joints, self.local_parents, self.levels)
+        world_t, world_r, _ = forward_kinematics(rotations, self.tree_joints, self.local_parents)
         world_r = world_r[:, 1:].reshape(2, n, 15, 3, 3).transpose(0, 1).reshape(n, 30, 3, 3)
         world_t = world_t[:, 1:].reshape(2, n, 15, 3).transpose(0, 1).reshape(n, 30, 3)
-        skin_t = world_t - (world_r @ self.finger_rest[..., None])[..., 0]
+        skin_t = world_t - (world_r * self.finger_rest[:, None, :]).sum(-1)
         if not self.has_correctives:
-            return self.constant + blend_affine(self.folded.to(world_r.device), world_r, skin_t)
+            moving = blend_folded(self.folded.to(world_r.device), joint_maps(world_r, skin_t))
+            return self.constant + moving.permute(2, 0, 1)
         rot = self.body_rotations.clone()
         rot[:, self.fingers] = finger_rotations
         all_r = self.fixed_r.clone()
         all_t = self.fixed_t.clone()
         all_r[:, self.fingers] = world_r
         all_t[:, self.fingers] = skin_t
-        offsets = (_pose_feature(rot) @ self.posedirs).reshape(n, -1, 3)
-        blended_r = (self.weights @ all_r.reshape(n, -1, 9)).reshape(n, -1, 3, 3)
-        blended_t = self.weights @ all_t
-        return torch.einsum("nkcd,nkd->nkc", blended_r, self.rest + offsets) + blended_t + self.transl[:, None]
+        points = self.rest[:, :, None] + pose_offsets(rot.permute(1, 3, 2, 0), self.posedirs)
+        return blend_points(self.weights, joint_maps(all_r, all_t), points).permute(2, 0, 1) + self.transl[:, None]

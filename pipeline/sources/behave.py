@@ -168,7 +168,9 @@ class BehaveAdapter:
                    "frame_times_snapped": snapped is not None, "layout": item.split("/")[0],
                    "dropped_body_frames": n - times.shape[0],
                    "dropped_object_frames": angles.shape[0] - times.shape[0],
-                   "action": match.group("action") if match else None},
+                   "action": match.group("action") if match else None,
+                   # one fixed Kinect set-up per capture date
+                   "setup": match.group("date") if match else ""},
         )]
 
     def _info(self, folder: Path) -> dict[str, Any]:

@@ -167,7 +167,9 @@ class ChairsAdapter:
             extra={"view": view, "views": sorted(views, key=_natural), "frame_step": step,
                    "frame_numbers": frame_numbers, "part_deviation_m": deviation,
                    "betas_spread": spread, "layout": folder.relative_to(root).as_posix(),
-                   "gender_from": "option (the release has none)", "up": self.options.up},
+                   "gender_from": "option (the release has none)", "up": self.options.up,
+                   # the camera view the rows were annotated in: one ground plane per view
+                   "setup": f"view {view}"},
         )]
 
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:

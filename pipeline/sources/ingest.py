@@ -67,6 +67,9 @@ def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.nd
         gender=seq.gender, body_model=seq.body_model, fps=float(seq.fps), n_frames=n,
         num_betas=int(seq.betas.shape[-1]), item=item, file=seq.file, text=list(seq.text),
         origin="mocap",
+        # the camera set-up the sequence was filmed from ('' = its own); align fits one
+        # ground plane per set-up
+        setup=str(seq.extra.get("setup", "")),
         # seconds from the start of the native recording to this sequence's first frame
         time_origin=float(times[0] if seq.frame_times is not None else seq.extra.get("start_time", 0.0)),
         world_to_yup=np.asarray(seq.extra.get("world_to_yup", world_to_yup), dtype=float).reshape(9).tolist(),

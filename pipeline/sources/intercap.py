@@ -42,6 +42,8 @@ from pipeline.sources.common import (
 )
 
 FPS = 30.0
+# Every sequence is in the frame of the one calibrated camera 1 (the ground plane is shared).
+SETUP = "camera 1"
 RESULT_FILES = ("res.pkl", "res_2.pkl", "res_1.pkl")
 OBJECTS = {
     "01": "suitcase", "02": "skateboard", "03": "soccerball", "04": "umbrella", "05": "racket",
@@ -118,7 +120,7 @@ class InterCapAdapter:
                 "object/rotation": rotation, "object/translation": translation,
             },
             extra={"file": path.name, "n_comps": n_comps, "flat_hand_mean": flat, "betas_spread": spread,
-                   "object_id": obj_id},
+                   "object_id": obj_id, "setup": SETUP},
         )]
 
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:

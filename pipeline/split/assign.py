@@ -159,6 +159,8 @@ def assign_splits(clips: Any, task: str, seed: int = 0, ratios: Mapping[str, flo
     elif official_test is not None:
         names = set(official_test)
         forced_test = {roots[c.seq_id] for c in clips if _listed(c, names)}
+        # a listed parent that is not among the clips (filtered out) still takes its augmentations along
+        forced_test |= {r for r in set(roots.values()) if r in names or r.split("/", 1)[-1] in names}
         test_ratio = 0.0
     out = {}
     for c in clips:
@@ -195,3 +197,15 @@ def split_counts(clips: Any, splits: Mapping[str, str]) -> dict[str, dict[str, i
         per = out.setdefault(c.source, {s: 0 for s in SPLITS})
         per[splits[c.seq_id]] += 1
     return out
+
+
+def split_columns(clips: Any, seed: int = 0, ratios: Mapping[str, float] | None = None,
+                  held_out_objects: Mapping[str, Iterable[str]] | None = None,
+                  official_test: Iterable[str] | None = None, val_ratio: float = 0.0) -> dict[str, dict[str, str]]:
+    """seq_id -> {'split_<task>': 'train' | 'val' | 'test'} for every task of `TASKS`
+    (`assign_splits` per task with the same arguments)."""
+    clips = as_clips(clips)
+    official = None if official_test is None else list(official_test)
+    per_task = {task: assign_splits(clips, task, seed, ratios, held_out_objects, official, val_ratio)
+                for task in TASKS}
+    return {c.seq_id: {f"split_{task}": per_task[task][c.seq_id] for task in TASKS} for c in clips}

@@ -1,4 +1,4 @@
-"""Params of the split (to be merged into ``schemas/params.py`` as ``split``)."""
+"""The `split` section of params.yaml (`schemas.params.Params.split` is this model)."""
 
 from __future__ import annotations
 

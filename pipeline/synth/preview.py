@@ -1,30 +1,29 @@
 """A picture of SYNTHETIC clips: body and object at a few frames, one row per clip.
 
-Drawn with matplotlib (Agg): the posed body (smplx forward pass, a decimated copy of its
-surface) and the object mesh, shaded by a fixed light, over the ground plane y = 0. The
-world is y-up; the plot's vertical axis is the world's y.
+Each panel is drawn by the toolkit's software renderer (`pipeline.render`): the posed
+body (the synthetic rig's full surface) and the object mesh over the ground plane y = 0,
+seen from the body's front, 40 degrees to its right; matplotlib (Agg) lays the panels
+out and writes the titles. The world is y-up.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 
-import fast_simplification
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
-from scipy.spatial import cKDTree  # noqa: E402
 
+from pipeline.render.camera import Camera, follow_path  # noqa: E402
+from pipeline.render.frame import BODY_COLOUR, OBJECT_COLOUR, draw  # noqa: E402
 from pipeline.synth.clip import SYNTHETIC_LABEL, SynthClip  # noqa: E402
-from pipeline.synth.motion_rig import Rig, posed_vertices, rig, rotvec_to_mat  # noqa: E402
+from pipeline.synth.motion_rig import posed_vertices, rig, rotvec_to_mat  # noqa: E402
 from pipeline.synth.objects import object_mesh, object_names  # noqa: E402
 
-LIGHT = np.array([0.3, 0.8, 0.5]) / np.linalg.norm([0.3, 0.8, 0.5])
-BODY_FACES = 2500
+SUPPORT_COLOUR = (0.7, 0.7, 0.65)
+PANEL_PIXELS = 240
 
 
 def clip_vertices(clip: SynthClip, body_models_root: str | Path, frames: np.ndarray | None = None) -> np.ndarray:
@@ -43,33 +42,6 @@ def object_vertices(clip: SynthClip, source: str, frames: np.ndarray) -> tuple[n
     mesh = object_mesh(source, clip.object_name)
     rot = rotvec_to_mat(clip.object_rotation[frames])
     return np.einsum("fij,vj->fvi", rot, mesh.vertices) + clip.object_translation[frames, None], np.asarray(mesh.faces)
-
-
-@lru_cache(maxsize=8)
-def _decimated(body: Rig) -> tuple[np.ndarray, np.ndarray]:
-    """(vertex ids (K,) of the full mesh, faces (M,3) over them) of a ~BODY_FACES surface."""
-    points, faces = fast_simplification.simplify(body.vertices, body.faces, 1 - BODY_FACES / len(body.faces))
-    ids = cKDTree(body.vertices).query(points)[1]
-    return ids, faces
-
-
-def _shaded(tris: np.ndarray, colour: np.ndarray) -> np.ndarray:
-    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
-    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-12
-    light = 0.35 + 0.65 * np.abs(n @ LIGHT)
-    return np.clip(light[:, None] * colour[None], 0, 1)
-
-
-def _to_plot(points: np.ndarray) -> np.ndarray:
-    """World (x, y, z), y up -> plot (x, -z, y), z up (a rotation, so nothing is mirrored)."""
-    return np.stack([points[..., 0], -points[..., 2], points[..., 1]], axis=-1)
-
-
-def _plot_meshes(ax, meshes: list[tuple[np.ndarray, np.ndarray, tuple[float, float, float]]]) -> None:
-    """Draw (vertices, faces, colour) meshes as one depth-sorted collection."""
-    tris = np.concatenate([v[f] for v, f, _ in meshes])
-    colours = np.concatenate([_shaded(v[f], np.asarray(c)) for v, f, c in meshes])
-    ax.add_collection3d(Poly3DCollection(_to_plot(tris), facecolors=colours, edgecolors="none", zorder=2))
 
 
 def _source_of(clip: SynthClip, sources: list[str] | None, k: int) -> str:
@@ -112,7 +84,6 @@ def render_preview(clips: list[SynthClip], body_models_root: str | Path, out_png
 
 def _render_row(row, clip: SynthClip, source: str, support, body_models_root, frames: int) -> None:
     body = rig(body_models_root, clip.body_model, clip.gender, clip.betas)
-    ids, faces = _decimated(body)
     idx = np.linspace(0, clip.n_frames - 1, frames + 2)[1:-1].round().astype(int)
     verts = clip_vertices(clip, body_models_root, idx)
     obj, obj_faces = object_vertices(clip, source, idx)
@@ -120,27 +91,17 @@ def _render_row(row, clip: SynthClip, source: str, support, body_models_root, fr
     if support is not None:
         name, rot, pos = support
         mesh = object_mesh(source, name)
-        extra = [(mesh.vertices @ rotvec_to_mat(np.asarray(rot)).T + pos, np.asarray(mesh.faces), (0.7, 0.7, 0.65))]
-    axes = np.atleast_1d(row.subplots(1, frames, subplot_kw={"projection": "3d", "computed_zorder": False}))
+        extra = [(mesh.vertices @ rotvec_to_mat(np.asarray(rot)).T + pos, np.asarray(mesh.faces), SUPPORT_COLOUR)]
+    axes = np.atleast_1d(row.subplots(1, frames))
     row.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.93, wspace=0.0)
     for ax, f, v, o in zip(axes, idx, verts, obj, strict=True):
         pts = np.r_[v, o]
         centre = 0.5 * (pts.min(0) + pts.max(0))
-        half = 0.55 * max(np.ptp(pts, axis=0).max(), 1.0)
-        g = 1.1 * half
-        ground = np.array([[centre[0] - g, 0, centre[2] - g], [centre[0] + g, 0, centre[2] - g],
-                           [centre[0] + g, 0, centre[2] + g], [centre[0] - g, 0, centre[2] + g]])
-        ax.add_collection3d(Poly3DCollection([_to_plot(ground)], facecolors=(0.85, 0.85, 0.8, 0.6),
-                                             edgecolors=(0.6, 0.6, 0.6), zorder=1))
-        _plot_meshes(ax, [(o, obj_faces, (0.85, 0.45, 0.15)), (v[ids], faces, (0.45, 0.6, 0.85))] + extra)
-        bottom = max(centre[1] - half, -0.05)
-        ax.set_xlim(centre[0] - half, centre[0] + half)
-        ax.set_ylim(-centre[2] - half, -centre[2] + half)
-        ax.set_zlim(bottom, bottom + 2 * half)
-        heading = _heading(clip, f)
-        # look at the body's front from 40 degrees to its right
-        ax.view_init(elev=18, azim=np.degrees(np.arctan2(-np.cos(heading), np.sin(heading))) - 40)
-        ax.set_box_aspect((1, 1, 1), zoom=1.35)
+        radius = 0.55 * max(np.ptp(pts, axis=0).max(), 1.0)
+        eye, target = follow_path(centre[None], _heading(clip, f), radius, 40.0, fps=1.0)
+        camera = Camera(eye=eye[0], target=target[0], width=PANEL_PIXELS, height=PANEL_PIXELS)
+        meshes = [(o, obj_faces, OBJECT_COLOUR), (v, body.faces, BODY_COLOUR, True)] + extra
+        ax.imshow(draw(meshes, camera), interpolation="antialiased")
         ax.set_axis_off()
         ax.set_title(f"t = {f / clip.fps:.2f} s", fontsize=8, y=0.97)
 

@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 FORMATS = ("interact", "humanml3d")
+# File suffix -> format, where a path holds annotation files of either kind.
+SUFFIX_FORMATS = {".csv": "interact", ".txt": "humanml3d"}
 # Fields after the text: InterAct start, end; HumanML3D tokens, start, end.
 _TRAILING_FIELDS = {"interact": 2, "humanml3d": 3}
 # One frame at 30 fps: annotation times are rounded by hand.
@@ -173,6 +175,37 @@ def read_folder(folder: str | os.PathLike, fmt: str = "humanml3d",
     durations = durations or {}
     return {clip_name(p): read_file(p, fmt, durations.get(clip_name(p)), tolerance)
             for p in sorted(folder.glob(pattern))}
+
+
+def annotation_files(path: str | os.PathLike) -> list[tuple[Path, str]]:
+    """(file, format) of an annotation path: one file, or a folder's ``*.csv`` and ``*.txt``
+    files in sorted order; the format follows the suffix (`SUFFIX_FORMATS`)."""
+    path = Path(path)
+    if path.is_file():
+        files = [path]
+    elif path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in SUFFIX_FORMATS)
+    else:
+        raise FileNotFoundError(f"{path}: annotation file or folder not found (sources.<source>.annotations)")
+    out = []
+    for f in files:
+        fmt = SUFFIX_FORMATS.get(f.suffix.lower())
+        if fmt is None:
+            raise ValueError(f"{f}: annotation file suffix {f.suffix!r}: expected one of {sorted(SUFFIX_FORMATS)} "
+                             "(.csv: InterAct text#start#end, .txt: HumanML3D caption#tokens#start#end)")
+        out.append((f, fmt))
+    return out
+
+
+def read_path(path: str | os.PathLike, durations: Mapping[str, float] | None = None,
+              tolerance: float = DEFAULT_TOLERANCE) -> dict[str, Annotations]:
+    """Every annotation file of `annotation_files`, keyed by `clip_name` (files of both
+    formats with one name are merged); ``durations``: name -> seconds, for the range check."""
+    durations = durations or {}
+    out: dict[str, Annotations] = {}
+    for f, fmt in annotation_files(path):
+        out.setdefault(clip_name(f), Annotations()).extend(read_file(f, fmt, durations.get(clip_name(f)), tolerance))
+    return out
 
 
 def all_issues(annotations: Iterable[Annotations]) -> list[AnnotationIssue]:

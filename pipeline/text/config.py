@@ -1,4 +1,4 @@
-"""Params of the annotation backends (to be merged into ``schemas/params.py`` as ``annotate``)."""
+"""The `annotate` section of params.yaml (`schemas.params.Params.annotate` is this model)."""
 
 from __future__ import annotations
 

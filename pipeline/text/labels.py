@@ -3,7 +3,9 @@
 The verbs of a text are its HumanML3D ``VERB`` tokens (already lemmas) when it has them;
 otherwise its words, lemmatised by suffix stripping, except those right after a determiner
 or possessive (so "with his right hand" does not read as the verb "hand"). The first verb
-the rule table knows decides the label; verbs it does not know are passed over.
+the rule table knows decides the label, except that preparatory verbs (``_preparatory`` of
+the table file: picking up, lifting, holding, turning around) give way to any later known
+verb; verbs the table does not know are passed over.
 """
 
 from __future__ import annotations
@@ -55,6 +57,16 @@ def _rule_table(path: str) -> dict[str, str]:
                 raise ValueError(f"{path}: verb {verb!r} maps to both {table[verb]!r} and {label!r}")
             table[verb] = label
     return table
+
+
+@cache
+def _preparatory(path: str) -> frozenset[str]:
+    return frozenset(json.loads(Path(path).read_text(encoding="utf-8")).get("_preparatory", []))
+
+
+def load_preparatory(path: str | Path = VERB_RULES_FILE) -> frozenset[str]:
+    """The preparatory verbs of a rule file: lemmas, or 'lemma particle' ('turn around')."""
+    return _preparatory(str(path))
 
 
 def load_verb_rules(path: str | Path = VERB_RULES_FILE) -> dict[str, str]:
@@ -119,20 +131,29 @@ def verbs(text: str, tokens: Sequence[tuple[str, str]] = (), known: Mapping[str,
 
 
 def rule_verb(text: str, tokens: Sequence[tuple[str, str]] = (), labels: Sequence[str] = ACTION_LABELS,
-              rules: Mapping[str, str] | None = None) -> tuple[Verb, str] | None:
-    """(verb, label) of the first verb whose rule gives a label in ``labels``; None if none does."""
+              rules: Mapping[str, str] | None = None,
+              preparatory: frozenset[str] | None = None) -> tuple[Verb, str] | None:
+    """(verb, label) of the first non-preparatory verb whose rule gives a label in ``labels``,
+    else of the first preparatory one; None if no verb has such a rule.
+    ``preparatory``: default `load_preparatory` (pass ``frozenset()`` for plain first-verb)."""
     rules = load_verb_rules() if rules is None else rules
+    preparatory = load_preparatory() if preparatory is None else preparatory
     allowed = {x.casefold(): x for x in labels}
+    first_preparatory = None
     for verb in verbs(text, tokens, rules):
         label = rules.get(verb.lemma)
-        if label is not None and label.casefold() in allowed:
-            return verb, allowed[label.casefold()]
-    return None
+        if label is None or label.casefold() not in allowed:
+            continue
+        if verb.lemma in preparatory or f"{verb.lemma} {verb.particle}" in preparatory:
+            first_preparatory = first_preparatory or (verb, allowed[label.casefold()])
+            continue
+        return verb, allowed[label.casefold()]
+    return first_preparatory
 
 
 def rule_label(text: str, tokens: Sequence[tuple[str, str]] = (), labels: Sequence[str] = ACTION_LABELS,
                rules: Mapping[str, str] | None = None) -> str | None:
-    """The keyword rule: the label of the text's first verb the rule table knows, or None."""
+    """The keyword rule (`rule_verb`): the label of the text's main known verb, or None."""
     hit = rule_verb(text, tokens, labels, rules)
     return None if hit is None else hit[1]
 
@@ -148,10 +169,34 @@ def third_person(lemma: str) -> str:
     return lemma + "s"
 
 
+# Modifiers that dataset object codes glue to the noun ('boxlarge', 'chairwood', 'bigsofa').
+_MODIFIERS = {"large": "large", "small": "small", "medium": "medium", "big": "big", "tall": "tall",
+              "long": "long", "short": "short", "wood": "wooden", "wooden": "wooden", "white": "white",
+              "black": "black", "round": "round", "square": "square"}
+
+
+def object_phrase(object_name: str | None) -> str:
+    """An object code as words: 'soccer_ball' -> 'soccer ball', 'boxlarge' / 'largebox' ->
+    'large box', 'chairwood' -> 'wooden chair'; a code without letters (CHAIRS' '17') or none
+    -> 'object'."""
+    if not object_name or not re.search(r"[A-Za-z]", object_name):
+        return "object"
+    words = re.sub(r"(?<=[a-z])(?=[A-Z])", " ", object_name).replace("_", " ").replace("-", " ").lower().split()
+    if len(words) == 1:
+        w = words[0]
+        for mod in sorted(_MODIFIERS, key=len, reverse=True):
+            if w.endswith(mod) and len(w) > len(mod) + 2:
+                return f"{_MODIFIERS[mod]} {w[: -len(mod)]}"
+            if w.startswith(mod) and len(w) > len(mod) + 2:
+                return f"{_MODIFIERS[mod]} {w[len(mod):]}"
+    return " ".join(words)
+
+
 def simple_sentence(verb: Verb, object_name: str | None) -> str:
-    """'A person <verb>s [particle] the <object>.' (the paper's action-to-text template)."""
+    """'A person <verb>s [particle] the <object>.' (the paper's action-to-text template),
+    the object code in words (`object_phrase`)."""
     words = ["A person", third_person(verb.lemma)]
     if verb.particle:
         words.append(verb.particle)
-    words.append(f"the {object_name}" if object_name else "the object")
+    words.append(f"the {object_phrase(object_name)}")
     return " ".join(words) + "."

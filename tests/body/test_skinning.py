@@ -77,3 +77,44 @@ def test_differentiable_in_pose_and_shape(body_models_root):
     verts.square().sum().backward()
     assert torch.isfinite(pose.grad).all() and pose.grad.abs().sum() > 0
     assert betas.grad.abs().sum() > 0
+
+
+def test_joint_major_rodrigues_matches_geometry():
+    from pipeline.body.kinematics import local_affine, local_affine_axis_angle
+    from pipeline.geometry.rotations import axis_angle_to_matrix
+
+    g = torch.Generator().manual_seed(4)
+    aa = torch.randn(6, 5, 3, generator=g, dtype=torch.float64) * 2.0
+    aa[0, 0] = 0.0  # the identity and a tiny angle: the sinc form stays exact there
+    aa[0, 1] = torch.tensor([1e-9, -2e-9, 3e-9], dtype=torch.float64)
+    offsets = torch.randn(5, 3, generator=g, dtype=torch.float64)
+    expected = local_affine(axis_angle_to_matrix(aa), offsets)
+    assert torch.allclose(local_affine_axis_angle(aa, offsets), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("family", ["smplx", "smplh"])
+def test_one_shape_path_with_correctives_and_gradients(body_models_root, family):
+    """betas (B,): the folded fast path, with stand-in correctives (real models have them);
+    no_grad (joint-major Rodrigues) and grad (geometry's Rodrigues) give the same result."""
+    layer = body_layer(body_models_root, family, "neutral", num_betas=16, dtype=torch.float64)
+    g = torch.Generator().manual_seed(5)
+    layer.posedirs = torch.randn(layer.posedirs.shape, generator=g, dtype=torch.float64) * 1e-3
+    ids = load_marker_set(f"synthetic_{family}").ids
+    skinner = SubsetSkinner(layer, ids)
+    fr = _random_frames(20, seed=6)
+    betas = fr["betas"][0]
+    fr["betas"] = betas.expand(20, -1)
+    for key in ("body/global_orient", "body/body_pose", "body/left_hand_pose", "body/right_hand_pose"):
+        fr[key][0] = 0.0  # rest pose: gradients must stay finite at zero angles
+    pose = full_pose(fr, family)
+    with torch.no_grad():
+        ref = _smplx_forward(layer, fr, family)
+        verts, joints = skinner(betas, pose, fr["body/transl"])
+    assert (ref.vertices[:, ids] - verts).abs().max().item() < 1e-5
+    assert (ref.joints[:, : joints.shape[1]] - joints).abs().max().item() < 1e-5
+    pose = pose.clone().requires_grad_(True)
+    b = betas.clone().requires_grad_(True)
+    graded, _ = skinner(b, pose, fr["body/transl"])
+    assert torch.allclose(graded.detach(), verts, atol=1e-10)
+    graded.square().sum().backward()
+    assert torch.isfinite(pose.grad).all() and pose.grad[0].abs().sum() > 0 and b.grad.abs().sum() > 0

@@ -3,8 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.motion.clips import even_cuts, segment_cuts
-from pipeline.motion.ground import fit_ground_normal, lowest_points
+from pipeline.motion.clips import annotated_cuts, even_cuts, segment_cuts
 
 
 @pytest.mark.parametrize("n", [1, 50, 299, 400, 401, 900, 1408, 5000])
@@ -22,21 +21,8 @@ def test_segment_cuts_clip_to_sequence():
     assert segment_cuts([(-5, 20), (30, 30), (90, 500)], 100) == [(0, 20), (90, 100)]
 
 
-def test_ground_normal_recovered_with_outliers():
-    rng = np.random.default_rng(0)
-    normal = np.array([0.1, 0.98, -0.15])
-    normal /= np.linalg.norm(normal)
-    u = np.cross(normal, [1.0, 0, 0])
-    u /= np.linalg.norm(u)
-    w = np.cross(normal, u)
-    pts = rng.uniform(-2, 2, (300, 1)) * u + rng.uniform(-2, 2, (300, 1)) * w
-    pts[::10] += normal * rng.uniform(0.1, 0.5, (30, 1))  # frames in the air
-    got = fit_ground_normal(pts, np.array([0.0, 1.0, 0.0]))
-    assert np.degrees(np.arccos(min(1.0, got @ normal))) < 1e-3
-
-
-def test_lowest_points_per_frame():
-    v = np.zeros((2, 3, 3))
-    v[0, :, 1] = [0.5, -0.1, 0.2]
-    v[1, :, 1] = [0.0, 0.3, -0.4]
-    np.testing.assert_array_equal(lowest_points(v)[:, 1], [-0.1, -0.4])
+def test_annotated_cuts_one_clip_per_range():
+    segments = [(1.0, 2.0, "a.csv:1"), (1.0, 2.0, "a.csv:2"), (0.0, 0.5, "a.csv:3"), (3.0, 9.0, "a.csv:4"),
+                (4.0, 4.01, "a.csv:5")]
+    # paraphrases on the same range give one clip (first line); past the end is clipped
+    assert annotated_cuts(segments, 100, 30.0) == [(0, 15, "a.csv:3"), (30, 60, "a.csv:1"), (90, 100, "a.csv:4")]

@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.body.models import body_layer
-from pipeline.motion.align import align_sequence
+from pipeline.motion.align import align_sequence, ground_candidates, setup_plane
 from pipeline.motion.canonical import canonicalize
 from pipeline.motion.world import object_vertices, transform_sequence
 
@@ -52,11 +52,14 @@ def test_align_levels_a_tilted_camera_and_grounds_at_zero(body_models_root):
     flip = np.diag([1.0, -1.0, -1.0])  # camera y-down
     cam_from_world = flip.T @ tilt  # world -> camera: tilt then flip
     cam = transform_sequence(truth, cam_from_world, np.array([0.1, 1.4, 3.0]), rest_pelvis(layer, betas))
-    aligned, how = align_sequence(cam, betas, layer, None, flip, level_ground=True, ground_frames=30)
+    candidates = ground_candidates(cam, betas, layer, None, flip, frame_count=60)
+    plane = setup_plane([candidates])
+    aligned, how = align_sequence(cam, betas, layer, None, flip, plane.normal, ground_frames=30)
     v = body_vertices(layer, aligned, betas)
     truth_v = body_vertices(layer, truth, betas)
-    print(f"recovered tilt {how.tilt_deg:.3f} deg (applied 12)")
-    assert abs(how.tilt_deg - 12) < 1.0  # the lowest vertex wobbles by mm as the body turns
+    print(f"recovered tilt {how.tilt_deg:.4f} deg (applied 12)")
+    # the synthetic walk's soles are not planted flat, so its contacts fix the floor to ~0.1 deg
+    assert plane.determined and abs(how.tilt_deg - 12) < 0.2
     assert abs(v[:30, :, 1].min()) < 1e-6
     # up axis agrees with the truth's: head above pelvis
     assert np.all(v[:, :, 1].max(1) > aligned["body/transl"][:, 1])

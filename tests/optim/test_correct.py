@@ -91,6 +91,9 @@ def test_a_diverging_optimisation_keeps_the_input_and_says_why(ball, step):
 def test_smplh_clips_are_corrected_too(box_smplh):
     clip = with_artifacts(box_smplh, offset=-0.02)
     out, r = correct_clip(clip.frames, clip.betas, clip.layer, clip.assets, CorrectParams(hand_iterations=50))
+    print(f"\nSMPL-H box, 2 cm into the object: penetration {r['before_penetration_m']:.4f} -> "
+          f"{r['after_penetration_m']:.4f} m, contact ratio {r['before_contact_ratio']:.4f} -> "
+          f"{r['after_contact_ratio']:.4f} ({r['seconds']:.1f} s)")
     assert r["status"] == "corrected" and r["after_penetration_m"] < 0.3 * r["before_penetration_m"]
 
 

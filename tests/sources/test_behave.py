@@ -244,6 +244,9 @@ def test_stage_skips_bad_items_and_keeps_the_rest(broken, run_ingest):
         assert rejects[item]["field"] == field, rejects[item]
     assert "ghost" in rejects[bad["unknown_object"]]["reason"]
     assert sorted(run.reader().seq_ids) == sorted(f"behave/{i.split('/')[-1]}" for i in good)
+    # the camera set-up align pools ground contacts over: the capture date of the name
+    assert {sid: run.reader().row(sid)["setup"] for sid in run.reader().seq_ids} == \
+        {sid: sid.split("/")[1].split("_")[0] for sid in run.reader().seq_ids}
 
 
 def test_stage_fail_stops_with_the_message(broken, run_ingest):

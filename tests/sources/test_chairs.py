@@ -137,6 +137,7 @@ def test_view_choice_and_frame_gaps(fixture, body_models, tmp_path):
     (low,) = adapter.read(root, adapter.items(root)[0], body_models)
     (seven,) = ChairsAdapter.with_options({"gender": CHAIRS_GENDER, "view": "7"}).read(root, adapter.items(root)[0], body_models)
     assert (low.extra["view"], seven.extra["view"], low.extra["views"]) == ("1", "7", ["1", "7"])
+    assert (low.extra["setup"], seven.extra["setup"]) == ("view 1", "view 7")  # one ground plane per view
     np.testing.assert_allclose(seven.frames["body/transl"] - low.frames["body/transl"], 1.0, atol=1e-6)
     (gapped,) = adapter.read(root, gap, body_models)
     step = np.diff(gapped.frame_times)

@@ -192,6 +192,8 @@ def test_stage_skips_bad_items_and_keeps_the_rest(broken, run_ingest, tmp_path):
     for case, item in bad.items():
         assert rejects[item]["field"] == CASES[case][2], rejects[item]
     assert not (tmp_path / "pwned").exists()
+    # one calibrated camera for the release: align fits one ground plane for all sequences
+    assert {run.reader().row(sid)["setup"] for sid in run.reader().seq_ids} == {"camera 1"}
 
 
 def test_stage_fail_stops_with_the_message(broken, run_ingest):

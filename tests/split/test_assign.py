@@ -18,6 +18,7 @@ from pipeline.split.assign import (
     group_roots,
     object_key,
     read_official_list,
+    split_columns,
     split_counts,
     unit_hash,
     unmatched_held_out,
@@ -198,3 +199,19 @@ def test_unit_hash_is_uniform_and_stable():
     deciles = Counter(int(x * 10) for x in u)
     assert all(abs(deciles[d] - n / 10) < 4 * math.sqrt(n * 0.1 * 0.9) for d in range(10))
     assert unit_hash(0, "t2i", "c1") == u[1]
+
+
+def test_official_parent_filtered_out_still_takes_its_augmentations_to_test():
+    # the listed captured clip was filtered out; only its augmented child is left
+    clips = [Clip("behave/Date01_Sub01_box_0_x0", "behave", "box", "behave/Date01_Sub01_box_0"),
+             Clip("behave/Date01_Sub01_box_300", "behave", "box")]
+    got = assign_splits(clips, "t2i", official_test=["Date01_Sub01_box_0"], ratios={"t2i": 0.0})
+    assert got == {"behave/Date01_Sub01_box_0_x0": "test", "behave/Date01_Sub01_box_300": "train"}
+
+
+def test_split_columns_hold_every_task():
+    clips = make_clips(n_per_object=3)
+    cols = split_columns(clips, seed=1)
+    assert set(cols) == {c.seq_id for c in clips}
+    for task in TASKS:
+        assert {sid: c[f"split_{task}"] for sid, c in cols.items()} == assign_splits(clips, task, seed=1)

@@ -2,15 +2,20 @@
 
 Camera-frame and per-date-calibrated sources have no absolute heading or horizontal
 origin, so the comparison first fits a turn about the vertical plus a shift (Procrustes
-restricted to yaw); everything else (up axis, tilt, ground height, scale, conventions) must
-already agree. Frames compared are those where native and truth times coincide.
+restricted to yaw); everything else (up axis, tilt, scale, conventions) must already agree.
+Frames compared are those where native and truth times coincide: the native files' frames
+(``SYNTHETIC.json`` lists the clip frames each writer kept), not those resampling filled in
+across BEHAVE's dropped frames or between CHAIRS' 10 fps rows.
 """
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
+from scipy.spatial import cKDTree
 
 from pipeline.body.forward import body_vertices
 from pipeline.body.models import body_layer
@@ -31,19 +36,28 @@ def yaw_fit(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return R, cb - ca @ R.T
 
 
-# Camera-frame sources are levelled by a ground plane fitted per sequence to the body's
-# lowest points; on these short fixture clips that fit is off by up to a few degrees (or
-# undetermined when the person barely moves), which is far above 1 mm. Known gap, see the
-# README's status section: fit the plane per camera (all sequences of one capture set-up).
-TILT_LIMITED = {"behave", "intercap", "chairs"}
+def native_frames(clip: dict, source_fps: float) -> set[int]:
+    """30 fps truth frames of a ``SYNTHETIC.json`` clip that a native file holds."""
+    scaled = np.asarray(clip["frames"], dtype=float) * 30.0 / source_fps
+    return {int(round(f)) for f in scaled if abs(f - round(f)) < 1e-6}
+
+
+def shared_vertices(a: np.ndarray, b: np.ndarray, tol: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (ia, ib) of the vertices two centred templates (Va,3) / (Vb,3) of one
+    object share, when their vertex lists differ (CHAIRS: the release's per-part meshes
+    against the fixture's whole mesh) and so do their centres: matched after the shift
+    between the centres (the median offset of nearest vertices)."""
+    tree, shift = cKDTree(b), np.zeros(3)
+    for _ in range(10):
+        _, nn = tree.query(a + shift)
+        shift = np.median(b[nn] - a, axis=0)
+    dist, nn = tree.query(a + shift)
+    ia = np.flatnonzero(dist < tol)
+    return ia, nn[ia]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("source", [
-    pytest.param(s, marks=pytest.mark.xfail(strict=True, reason="per-sequence ground-plane tilt fit is not exact"))
-    if s in TILT_LIMITED else s
-    for s in SOURCES
-])
+@pytest.mark.parametrize("source", SOURCES)
 def test_aligned_fixture_matches_clean_truth(clean_build, source):
     aligned = StageReader(clean_build / "data" / "align" / source)
     truth = StageReader(clean_build / "sources" / "truth" / source)
@@ -52,6 +66,8 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
     checked = 0
     # which truth clip a native file holds: the writer recorded its files
     by_file = {f: sid for sid in truth.seq_ids for f in truth.row(sid)["files"]}
+    written = json.loads((clean_build / "sources" / source / "SYNTHETIC.json").read_text())["clips"]
+    written_by_id = {f"{source}/{name}": c for c in written for name in (c["clip"], c["native_name"])}
 
     def truth_id(row) -> str | None:
         named = [sid for sid in truth.seq_ids if sid == row["sequence"] or sid.startswith(row["sequence"] + "/")]
@@ -78,8 +94,10 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         n = min(row["n_frames"], t_row["n_frames"] - offset)
         if n <= 0:
             continue
-        step = 3 if source == "chairs" else 1  # 10 fps source: compare the native frames only
-        sel = np.arange(0, n, step)
+        kept = native_frames(written_by_id[base], row["source_fps"])
+        sel = np.array([i for i in range(n) if offset + i in kept])
+        if sel.size == 0:
+            continue
         a = {k: v[sel] for k, v in aligned.frames(clip_id).items()}
         t = {k: v[offset + sel] for k, v in truth.frames(base).items()}
         family, gender = t_row["body_model"], t_row["gender"]
@@ -96,6 +114,10 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         tpl_t = truth.objects()[t_row["object"]]["vertices"]
         oa = object_vertices(tpl_a, a["object/rotation"], a["object/translation"])
         ot = object_vertices(tpl_t, t["object/rotation"], t["object/translation"])
+        if tpl_a.shape != tpl_t.shape:
+            ia, it = shared_vertices(tpl_a, tpl_t)
+            assert len(ia) >= 0.8 * min(len(tpl_a), len(tpl_t)), f"{clip_id}: templates share {len(ia)} vertices"
+            oa, ot = oa[:, ia], ot[:, it]
         worst_obj = max(worst_obj, np.abs(oa @ R.T + shift - ot).max())
         checked += 1
     print(f"{source}: {checked} clips, max body vertex error {worst_body * 1e3:.3f} mm, "

@@ -7,10 +7,12 @@ import pytest
 from pipeline.text.annotations import (
     AnnotationIssue,
     TextRecord,
+    annotation_files,
     clip_name,
     parse_line,
     read_file,
     read_folder,
+    read_path,
 )
 
 
@@ -124,3 +126,21 @@ def test_all_real_behave_texts_imported_unaltered(real_dir: Path):
     for issue in issues:
         print(f"  {Path(issue.file).name}:{issue.line}: {issue.reason}")
     assert n_records + len(issues) == n_lines
+
+
+def test_unknown_suffix_and_missing_path_are_named(tmp_path: Path):
+    (tmp_path / "notes.md").write_text("x")
+    assert annotation_files(tmp_path) == []  # a folder's other files are not annotations
+    with pytest.raises(ValueError, match="notes.md"):
+        annotation_files(tmp_path / "notes.md")
+    with pytest.raises(FileNotFoundError, match="absent"):
+        annotation_files(tmp_path / "absent")
+
+
+def test_read_path_merges_both_formats_by_clip_name(tmp_path: Path):
+    (tmp_path / "Date01_Sub01_box.csv").write_text("A person lifts the box.#0.0#1.0\n")
+    (tmp_path / "Date01_Sub01_box.txt").write_text("A person holds the box.#a/DET person/NOUN#0.0#0.0\nbad\n")
+    got = read_path(tmp_path)
+    assert list(got) == ["Date01_Sub01_box"]
+    assert [r.text for r in got["Date01_Sub01_box"].records] == ["A person lifts the box.", "A person holds the box."]
+    assert [(Path(i.file).suffix, i.line) for i in got["Date01_Sub01_box"].issues] == [(".txt", 2)]

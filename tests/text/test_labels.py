@@ -11,6 +11,7 @@ from pipeline.text.labels import (
     check_labels,
     lemma_candidates,
     load_verb_rules,
+    object_phrase,
     rule_label,
     rule_verb,
     simple_sentence,
@@ -90,3 +91,32 @@ def test_third_person(lemma, form):
 def test_check_labels_rejects(bad):
     with pytest.raises(ValueError, match="labels"):
         check_labels(bad)
+
+
+@pytest.mark.parametrize("text, label", [
+    ("A person picks up the mug, lifts it to the mouth and drinks from it.", "Drink"),
+    ("A person walks to the chair, turns around and sits down on it.", "Sit"),
+    ("A person lifts the box with both hands and carries it forward.", "Carry"),
+    ("A person lifts the box, holds it and puts it back down.", "Lift"),  # only preparatory verbs: the first
+    ("A person turns the box around.", "Rotate"),  # 'turn' with an object is the action itself
+])
+def test_preparatory_verbs_give_way_to_the_main_one(text, label):
+    assert rule_label(text) == label
+
+
+def test_plain_first_verb_rule_without_preparatory_verbs():
+    text = "A person picks up the mug and drinks from it."
+    assert rule_verb(text, preparatory=frozenset())[1] == "Lift"
+
+
+@pytest.mark.parametrize("code, words", [
+    ("boxlarge", "large box"), ("largebox", "large box"), ("chairwood", "wooden chair"), ("soccer_ball", "soccer ball"),
+    ("SoccerBall", "soccer ball"), ("backpack", "backpack"), ("17", "object"), (None, "object"),
+])
+def test_object_codes_in_words(code, words):
+    assert object_phrase(code) == words
+
+
+def test_simple_sentence_names_the_object_in_words():
+    verb, _ = rule_verb("A person lifts the large box.")
+    assert simple_sentence(verb, "boxlarge") == "A person lifts the large box."

@@ -1,0 +1,62 @@
+"""Stage ``correct@<source>``: the paper's interaction correction (full body, then hands) of
+every captured clip, with markers, joints and features recomputed from the corrected poses."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import typer
+
+from pipeline.exec.stage_loop import SequenceResult, SequenceTask
+from pipeline.optim import CorrectParams, correct_clip
+from pipeline.quality.posed import POSE_KEYS
+from pipeline.quality.summary import dataset_figures
+from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir
+from stages.markers import clip_derived
+from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_stage, write_metrics
+
+
+def correct_worker(task: SequenceTask) -> SequenceResult:
+    row, frames, statics, layer, betas, assets = load_clip(task)
+    poses, report = correct_clip({k: frames[k] for k in POSE_KEYS}, betas, layer, assets,
+                                 CorrectParams.model_validate(task.config["correct"]))
+    corrected = {**frames, **poses}
+    arrays, canonical = clip_derived(corrected, row, statics, task.config["derived"], task.in_dir)
+    status = report.pop("status")
+    diverged = report.pop("diverged")
+    quality = {k: v for k, v in report.items() if k.startswith(("before_", "after_"))}
+    steps = {k: v for k, v in report.items() if k not in quality}
+    out_row = {**row, "origin": "mocap", "parent_id": None, "correct_status": status, "correct_diverged": diverged,
+               **figure_columns(quality, ""), **figure_columns(steps, "correct_")}
+    return SequenceResult(outputs=[(out_row, {**corrected, **arrays}, {**statics, **canonical})])
+
+
+def correct(
+    source: str = typer.Option(..., "--source", "-s", help="Which source."),
+    in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/markers/<source>)."),
+    out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/correct/<source>)."),
+    metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/correct/<source>.json)."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Correct penetration, contact and jitter of every clip (params: correct).
+
+    Rows gain quality figures before and after (before_*, after_*:
+    penetration_m, contact_ratio, hand_object_gap_m, jitter_joints,
+    foot_sliding_m, ...) and correct_status: corrected, no_contact (passed
+    through untouched) or diverged (input kept; correct_diverged says which
+    step and figure). Markers, joints and features are recomputed.
+    """
+    params = params_or_exit(params_path)
+    out = out_dir or stage_dir(params, "correct", source)
+    writer, index = run_clip_stage(params, "correct", source, in_dir or stage_dir(params, "markers", source), out,
+                                   correct_worker, {"correct": params.correct.model_dump(mode="json")})
+    status = Counter(r["correct_status"] for r in index)
+    frames = [r["n_frames"] for r in index]
+    report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,
+              "rejected": writer.n_rejected, **{s: status.get(s, 0) for s in ("corrected", "no_contact", "diverged")},
+              "before": dataset_figures([prefixed(r, "before_") for r in index], frames),
+              "after": dataset_figures([prefixed(r, "after_") for r in index], frames)}
+    write_metrics(metrics or Path("metrics") / "correct" / f"{source}.json", report)
+    console.print(f"correct {source}: {status.get('corrected', 0)} corrected, {status.get('no_contact', 0)} without "
+                  f"contact, {status.get('diverged', 0)} diverged, {writer.n_rejected} rejected -> {out}")

@@ -1,0 +1,94 @@
+"""Stage ``filter@<source>``: drop augmented clips (and, with filter.captured, captured ones)
+that `pipeline.optim.filter_clip` judges unreasonable; write the Table-2 quality metrics."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import typer
+
+from pipeline.exec.stage_loop import (
+    SequenceResult,
+    SequenceTask,
+    StageFailed,
+    load_sequence,
+    run_sequence_stage,
+)
+from pipeline.optim import FilterParams, filter_clip
+from pipeline.quality.summary import dataset_figures
+from pipeline.store import StageReader
+from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+from stages.optim_common import prefixed, write_metrics
+
+
+def clip_report(row: dict) -> dict:
+    """The report `filter_clip` judges, rebuilt from a row of the augment stage's output."""
+    if row.get("origin") == "augmented":
+        return {**prefixed(row, "augment_"), "origin": "augmented"}
+    return {**prefixed(row, ""), "status": row.get("correct_status"), "diverged": row.get("correct_diverged", "")}
+
+
+def filter_worker(task: SequenceTask) -> SequenceResult:
+    row, frames, statics = load_sequence(task)
+    reason = filter_clip(frames, clip_report(row), FilterParams.model_validate(task.config))
+    if reason is not None:
+        return SequenceResult(rejects=[(task.seq_id, reason)])
+    return SequenceResult(outputs=[(row, frames, statics)])
+
+
+def quality_table(source_rows: list[dict], kept_rows: list[dict]) -> dict:
+    """Table 2 of one source: raw (the markers output), corrected (every captured clip after
+    correction) and augmented (the augmented clips the filter kept)."""
+    captured = [r for r in source_rows if r.get("origin") != "augmented"]
+    augmented = [r for r in kept_rows if r.get("origin") == "augmented"]
+    return {
+        "raw": dataset_figures([prefixed(r, "before_") for r in captured], [r["n_frames"] for r in captured]),
+        "corrected": dataset_figures([prefixed(r, "after_") for r in captured], [r["n_frames"] for r in captured]),
+        "augmented": dataset_figures([prefixed(r, "augment_") for r in augmented],
+                                     [r["n_frames"] for r in augmented]),
+    }
+
+
+def filter_stage(
+    source: str = typer.Option(..., "--source", "-s", help="Which source."),
+    in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/augment/<source>)."),
+    out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/filter/<source>)."),
+    metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/filter/<source>.json)."),
+    quality: Path | None = typer.Option(None, help="Table-2 metrics file (default: metrics/quality/<source>.json)."),
+    params_path: Path = PARAMS_OPTION,
+) -> None:
+    """Drop unreasonable augmentations, each with its failing figure (params: filter).
+
+    Dropped clips go to rejects.parquet; filter.captured also judges captured
+    clips. Writes the Table-2 analogue of the source (metrics/quality): the
+    penetration, contact ratio, hand-object gap, jitter and foot sliding of
+    the raw, corrected and augmented clips; `dvc metrics show` prints it.
+    """
+    params = params_or_exit(params_path)
+    src = in_dir or stage_dir(params, "augment", source)
+    try:
+        rows = StageReader(src).index.to_pylist()
+    except FileNotFoundError as err:
+        fail(str(err))
+    out = out_dir or stage_dir(params, "filter", source)
+    try:
+        writer = run_sequence_stage(stage="filter", source=source, in_dir=src, out_dir=out, worker=filter_worker,
+                                    executor=executor_from(params), config=params.filter.model_dump(mode="json"),
+                                    on_error=params.on_error)
+    except StageFailed as err:
+        fail(str(err))
+    reader = StageReader(out)
+    kept = reader.index.to_pylist()
+    origin = {r["seq_id"]: r.get("origin") for r in rows}
+    dropped = Counter(origin.get(item, "unknown") for item in reader.rejects().column("item").to_pylist())
+    reasons = Counter(r.split(":", 1)[0] for r in reader.rejects().column("reason").to_pylist())
+    report = {"source": source, "synthetic": params.synthetic, "input": len(rows), "kept": len(kept),
+              "rejected": writer.n_rejected, "rejected_augmented": dropped.get("augmented", 0),
+              "rejected_captured": writer.n_rejected - dropped.get("augmented", 0),
+              "rejected_by": dict(sorted(reasons.items()))}
+    write_metrics(metrics or Path("metrics") / "filter" / f"{source}.json", report)
+    table = {"source": source, "synthetic": params.synthetic, **quality_table(rows, kept)}
+    write_metrics(quality or Path("metrics") / "quality" / f"{source}.json", table)
+    console.print(f"filter {source}: {len(kept)} kept, {writer.n_rejected} rejected "
+                  f"({dropped.get('augmented', 0)} augmented) -> {out}")

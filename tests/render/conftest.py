@@ -1,0 +1,55 @@
+"""A small stage folder written by the tests themselves: SYNTHETIC bodies and one box."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from pipeline.store import StageWriter
+from schemas.shards import FRAME_ARRAYS
+
+OBJECT_AT = np.array([0.8, 0.9, 0.5])   # the box's centre: at the body's left front, hand height
+
+
+@pytest.fixture(scope="session")
+def body_models_root(tmp_path_factory) -> Path:
+    from pipeline.synth.bodies import write_body_models
+
+    root = tmp_path_factory.getbasetemp() / "synth_body_models"
+    if not (root / "smplx" / "SMPLX_NEUTRAL.npz").is_file():
+        write_body_models(root)
+    return root
+
+
+def write_stage(folder: Path, clips: list[tuple[str, int]], synthetic: bool = True,
+                extra=None) -> Path:
+    """A stage folder with clips (seq_id, n_frames): rest pose walking along +x, a box beside.
+
+    ``extra(row, k)`` gives more index columns for the k-th clip (a dict).
+    """
+    box = trimesh.creation.box(extents=(0.3, 0.3, 0.3))
+    with StageWriter(folder, "release", "test", synthetic=synthetic) as w:
+        for k, (seq_id, n) in enumerate(clips):
+            source = seq_id.partition("/")[0]
+            frames = {name: np.zeros((n, *shape), np.float32) for name, shape in FRAME_ARRAYS.items()
+                      if name.startswith(("body/", "object/"))}
+            frames["body/transl"][:, 0] = np.linspace(0.0, 0.3, n)
+            frames["body/transl"][:, 1] = 1.0
+            frames["object/translation"][:] = OBJECT_AT
+            frames["object/translation"][:, 0] += np.linspace(0.0, 0.3, n)
+            row = dict(seq_id=seq_id, source=source, subject="s1", object="box", gender="neutral",
+                       body_model="smplx" if k % 2 == 0 else "smplh", fps=30.0, n_frames=n)
+            row.update(extra(row, k) if extra else {})
+            w.add_sequence(row, frames, {"betas": np.zeros(16, np.float32)})
+            w.n_input += 1
+        w.add_object("box", {"vertices": (box.vertices - box.vertices.mean(0)).astype(np.float32),
+                             "faces": np.asarray(box.faces, np.int64)})
+    return folder
+
+
+@pytest.fixture(scope="session")
+def small_stage(tmp_path_factory) -> Path:
+    return write_stage(tmp_path_factory.mktemp("render") / "stage", [("grab/walk_box_0", 8), ("grab/walk_box_1", 6)])

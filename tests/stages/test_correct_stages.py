@@ -1,0 +1,221 @@
+"""correct@S -> augment@S -> filter@S through the real CLI on a SYNTHETIC fixture build.
+
+One source (GRAB: SMPL-X with per-subject templates), artifacts on, the published
+pipeline up to markers, then the three stages with few iterations (set below, so the
+module runs in about a minute on two free cores): the test is about the wiring, counts,
+columns and metrics; the optimisation's own figures are asserted in tests/optim.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from pipeline.quality.posed import POSE_KEYS
+from pipeline.store import StageReader
+from tests.stages.conftest import REPO, interact, write_params
+
+SOURCE = "grab"
+N_VARIANTS = 2
+FAST = {"correct": {"body_iterations": 10, "hand_iterations": 10, "threads": 1},
+        "augment": {"iterations": 40, "n_variants": N_VARIANTS, "threads": 1}}
+# With 40 iterations the re-alignment is not converged (tests/optim asserts the default's
+# figures); the contacts must still follow the object: their distance to it changes by a
+# small fraction of the offset (an unaligned human would see changes of about the offset).
+CONTACT_CHANGE_SHARE = 0.25
+TABLE = ("penetration_m", "contact_ratio", "jitter_joints", "foot_sliding_m", "clips")
+
+pytestmark = pytest.mark.slow
+
+
+def _run(*args, cwd):
+    started = time.perf_counter()
+    res = interact(*args, cwd=cwd)
+    assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
+    print(f"{' '.join(args[:3])}: {time.perf_counter() - started:.1f} s")
+    return res
+
+
+def _params(folder, name="params.yaml", **sections):
+    """params.yaml of the temporary project (written as ``name``) with ``sections`` updated."""
+    path = write_params(folder, **{"synth.artifacts": True, "executor.kind": "serial"},
+                        sources={SOURCE: {"root": str(folder / "sources" / SOURCE)}})
+    params = yaml.safe_load(path.read_text())
+    for section, values in sections.items():
+        params[section].update(values)
+    path = folder / name
+    path.write_text(yaml.safe_dump(params))
+    return path
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    """The fixture build up to filter, plus a planted bad augmentation run beside it."""
+    folder = tmp_path_factory.mktemp("optim-build")
+    params = _params(folder, **FAST)
+    for step in [("synth-bodies",), ("synth-sources",), ("ingest", "--source", SOURCE),
+                 ("resample", "--source", SOURCE), ("align", "--source", SOURCE), ("markers", "--source", SOURCE),
+                 ("correct", "--source", SOURCE), ("augment", "--source", SOURCE), ("filter", "--source", SOURCE)]:
+        _run(*step, "-p", str(params), cwd=folder)
+    # planted: offsets far beyond what the arms reach, few iterations
+    planted = _params(folder, "planted.yaml", correct=FAST["correct"],
+                      augment={**FAST["augment"], "iterations": 1, "n_variants": 1, "horizontal_range_m": 2.0,
+                               "vertical_range_m": 0.3})
+    diverging = _params(folder, "diverging.yaml",
+                        correct={**FAST["correct"], "body_lr": 1e4, "body_iterations": 5, "device": "cuda"})
+    res = _run("correct", "--source", SOURCE, "--out", str(folder / "diverged"), "--metrics",
+               str(folder / "diverged.json"), "-p", str(diverging), cwd=folder)
+    (folder / "diverged.log").write_text(res.stderr)
+    _params(folder, **FAST)  # params.yaml as the build used it
+    data = folder / "data"
+    _run("augment", "--source", SOURCE, "--in", str(data / "correct" / SOURCE), "--out", str(folder / "planted-aug"),
+         "--metrics", str(folder / "planted-aug.json"), "-p", str(planted), cwd=folder)
+    _run("filter", "--source", SOURCE, "--in", str(folder / "planted-aug"), "--out", str(folder / "planted-filter"),
+         "--metrics", str(folder / "planted-filter.json"), "--quality", str(folder / "planted-quality.json"),
+         "-p", str(planted), cwd=folder)
+    return folder
+
+
+def _stage(build, stage) -> StageReader:
+    return StageReader(build / "data" / stage / SOURCE)
+
+
+def _all_finite(reader: StageReader) -> bool:
+    return all(np.isfinite(reader.frames(sid, [name])[name]).all()
+               for sid in reader.seq_ids for name in reader.array_names)
+
+
+def test_counts_reconcile_and_nothing_is_nan(build):
+    markers, correct, augment, kept = (_stage(build, s) for s in ("markers", "correct", "augment", "filter"))
+    for reader in (correct, augment, kept):
+        assert _all_finite(reader)
+    captured = [s for s in augment.seq_ids if augment.row(s)["origin"] == "mocap"]
+    for reader, out in ((correct, len(correct.seq_ids)), (augment, len(captured)), (kept, len(kept.seq_ids))):
+        m = reader.manifest()
+        assert m.n_input == out + m.n_rejected, m
+    assert correct.manifest().n_input == len(markers.seq_ids)
+    assert sorted(captured) == sorted(correct.seq_ids)
+    assert len(augment.seq_ids) == (1 + N_VARIANTS) * len(captured)
+    assert kept.manifest().n_input == len(augment.seq_ids)
+    rejects = kept.rejects().to_pylist()
+    assert all(r["stage"] == "filter" and r["reason"] for r in rejects)
+    assert sorted(kept.seq_ids + [r["item"] for r in rejects]) == sorted(augment.seq_ids)
+
+
+def test_corrected_rows_carry_status_quality_and_recomputed_markers(build, tmp_path):
+    markers, correct = _stage(build, "markers"), _stage(build, "correct")
+    rows = correct.index.to_pylist()
+    print(f"\n{SOURCE}: correct_status {[r['correct_status'] for r in rows]}")
+    for r in rows:
+        assert r["origin"] == "mocap" and r["parent_id"] is None
+        assert r["correct_status"] in ("corrected", "no_contact", "diverged")
+        assert (r["correct_diverged"] != "") == (r["correct_status"] == "diverged")
+        assert all(isinstance(r[f"{w}_{k}"], float) for w in ("before", "after") for k in TABLE[:-1])
+        print(f"  {r['seq_id']}: penetration {r['before_penetration_m']:.4f} -> {r['after_penetration_m']:.4f} m, "
+              f"contact ratio {r['before_contact_ratio']:.4f} -> {r['after_contact_ratio']:.4f}, jitter "
+              f"{r['before_jitter_joints']:.2f} -> {r['after_jitter_joints']:.2f} m/s^2")
+    corrected = [r["seq_id"] for r in rows if r["correct_status"] == "corrected"]
+    assert corrected, "no clip of the fixture was corrected"
+    sid = corrected[0]
+    moved = np.abs(correct.frames(sid, ["body/body_pose"])["body/body_pose"]
+                   - markers.frames(sid, ["body/body_pose"])["body/body_pose"]).max()
+    assert moved > 0
+    # the markers stage run on the corrected poses gives the correct stage's derived arrays
+    params = build / "params.yaml"
+    _run("markers", "--source", SOURCE, "--in", str(build / "data" / "correct" / SOURCE), "--out", str(tmp_path / "m"),
+         "--metrics", str(tmp_path / "m.json"), "-p", str(params), cwd=build)
+    again = StageReader(tmp_path / "m")
+    derived = [n for n in correct.array_names if n in ("markers", "joints") or n.startswith("features/")]
+    assert "markers" in derived and len(derived) > 3
+    for name in derived:  # to float precision: torch's thread count may differ between the two runs
+        assert np.allclose(again.frames(sid, [name])[name], correct.frames(sid, [name])[name], atol=1e-5), name
+    assert not np.array_equal(markers.frames(sid, ["markers"])["markers"], correct.frames(sid, ["markers"])["markers"])
+
+
+def test_augmented_clips_inherit_from_their_parent_and_keep_its_contacts(build):
+    augment = _stage(build, "augment")
+    rows = {r["seq_id"]: r for r in augment.index.to_pylist()}
+    children = [r for r in rows.values() if r["origin"] == "augmented"]
+    for child in children:
+        parent = rows[child["parent_id"]]
+        assert parent["origin"] == "mocap"
+        assert child["seq_id"] == f"{parent['seq_id']}_x{int(child['augment_variant'])}"
+        for key in ("text", "sequence", "clip_start", "subject", "object", "n_frames", "body_model"):
+            assert child[key] == parent[key], key
+        assert child["before_penetration_m"] is None  # the parent's correction figures are not inherited
+    offsets = {r["seq_id"]: r["augment_offset_m"] for r in children}
+    assert len(set(offsets.values())) == len(offsets)  # seeded per (seed, seq_id, k): all differ
+    aligned = [r for r in children if r["augment_status"] == "augmented"]
+    assert aligned, [r["augment_status"] for r in children]
+    print()
+    for r in aligned:
+        print(f"  {r['seq_id']}: offset {r['augment_offset_m'] * 100:.1f} cm, contact-vertex distance change mean "
+              f"{r['augment_contact_distance_change_m'] * 1000:.2f} / p95 "
+              f"{r['augment_contact_distance_change_p95_m'] * 1000:.2f} mm, body moved "
+              f"{r['augment_body_change_m'] * 1000:.1f} mm, align error {r['augment_align_error']:.4f}")
+        assert r["augment_contact_distance_change_m"] < CONTACT_CHANGE_SHARE * r["augment_offset_m"]
+        assert r["augment_body_change_m"] > 0
+        sid = r["seq_id"]
+        moved = augment.frames(sid, ["object/translation"])["object/translation"] \
+            - augment.frames(r["parent_id"], ["object/translation"])["object/translation"]
+        assert np.allclose(moved, [r["augment_offset_x_m"], r["augment_offset_y_m"], r["augment_offset_z_m"]],
+                           atol=1e-5)
+
+
+def test_the_filter_rejects_a_planted_bad_augmentation_with_its_figure(build):
+    planted = StageReader(build / "planted-aug")
+    bound = yaml.safe_load((build / "params.yaml").read_text())["filter"]["max_displacement_m"]
+    far = {r["seq_id"]: r["augment_offset_m"] for r in planted.index.to_pylist()
+           if r["origin"] == "augmented" and r["augment_offset_m"] > bound}
+    assert far, "the planted run drew no offset beyond the bound"
+    rejects = {r["item"]: r["reason"] for r in StageReader(build / "planted-filter").rejects().to_pylist()}
+    print()
+    for sid, offset in far.items():
+        print(f"  planted {sid}: offset {offset:.3f} m -> {rejects.get(sid)}")
+        assert sid in rejects
+        assert "offset_m=" in rejects[sid] or "failed alignment" in rejects[sid] or "penetration" in rejects[sid]
+    assert not set(rejects) & {s for s in planted.seq_ids if planted.row(s)["origin"] == "mocap"}
+
+
+def test_metrics_files_hold_the_table(build):
+    table = json.loads((build / "metrics" / "quality" / f"{SOURCE}.json").read_text())
+    assert table["synthetic"] is True and table["source"] == SOURCE
+    print()
+    for group in ("raw", "corrected", "augmented"):
+        assert set(TABLE) <= set(table[group]), group
+        print(f"  {group:9s} " + "  ".join(f"{k} {table[group][k]:.4g}" for k in TABLE))
+    n_captured = len(_stage(build, "correct").seq_ids)
+    assert table["raw"]["clips"] == table["corrected"]["clips"] == n_captured
+    kept = _stage(build, "filter")
+    assert table["augmented"]["clips"] == sum(kept.row(s)["origin"] == "augmented" for s in kept.seq_ids)
+    assert all(math.isfinite(table[g][k]) for g in ("raw", "corrected") for k in TABLE)
+    for stage in ("correct", "augment", "filter"):
+        doc = json.loads((build / "metrics" / stage / f"{SOURCE}.json").read_text())
+        assert doc["synthetic"] is True and doc["source"] == SOURCE
+    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    assert {"metrics/quality/${key}.json": {"cache": False}} in stages["filter"]["do"]["metrics"]
+
+
+def test_a_diverged_correction_keeps_its_input_and_says_why(build):
+    markers, diverged = _stage(build, "markers"), StageReader(build / "diverged")
+    rows = diverged.index.to_pylist()
+    print()
+    for r in rows:
+        print(f"  {r['seq_id']}: {r['correct_status']} ({r['correct_diverged']})")
+    touching = [r for r in rows if r["correct_status"] != "no_contact"]
+    assert touching and all(r["correct_status"] == "diverged" and r["correct_diverged"] for r in touching)
+    assert _all_finite(diverged)
+    for r in rows:
+        sid = r["seq_id"]
+        for name in markers.array_names:
+            a, b = diverged.frames(sid, [name])[name], markers.frames(sid, [name])[name]
+            assert np.array_equal(a, b) if name in POSE_KEYS else np.allclose(a, b, atol=1e-5), name
+    assert json.loads((build / "diverged.json").read_text())["diverged"] == len(touching)
+    if not torch.cuda.is_available():  # that run asked for cuda
+        assert "device cuda asked for, but torch sees no GPU: running on the CPU" in (build / "diverged.log").read_text()
