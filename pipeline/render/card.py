@@ -24,11 +24,12 @@ from pipeline.release.counts import action_table, table_counts
 from pipeline.release.inputs import load_quality
 from pipeline.render.clip import View, strip
 from pipeline.render.figures import (
-    QUALITY_METRICS,
     QUALITY_STAGES,
     action_histogram,
     length_histogram,
     quality_figure,
+    quality_keys,
+    quality_title,
     quality_value,
 )
 from pipeline.render.scene import clip_geometry
@@ -235,15 +236,16 @@ def card_html(card: dict[str, Any]) -> str:
 
 def _quality_table(quality: dict[str, dict | None]) -> str:
     """Rows (source, stage), one column per figure; a dash where a figure is absent."""
-    head = "".join(f"<th>{html.escape(t)}</th>" for _, t in QUALITY_METRICS)
-    out = [f"<table id='quality-table'><thead><tr><th>source</th><th>stage</th>{head}<th>clips</th></tr></thead><tbody>"]
+    keys = quality_keys(quality) + ["clips"]
+    head = "".join(f"<th>{html.escape(quality_title(k))}</th>" for k in keys)
+    out = [f"<table id='quality-table'><thead><tr><th>source</th><th>stage</th>{head}</tr></thead><tbody>"]
     for source, q in quality.items():
         if not q:
-            out.append(f"<tr><td>{html.escape(source)}</td><td colspan='{len(QUALITY_METRICS) + 2}' "
+            out.append(f"<tr><td>{html.escape(source)}</td><td colspan='{len(keys) + 1}' "
                        "class='muted'>no quality figures (see notes)</td></tr>")
             continue
         for stage in QUALITY_STAGES:
-            cells = "".join(_cell(quality_value(q, stage, key)) for key, _ in QUALITY_METRICS + (("clips", ""),))
+            cells = "".join(_cell(quality_value(q, stage, key)) for key in keys)
             out.append(f"<tr><td>{html.escape(source) if stage == QUALITY_STAGES[0] else ''}</td>"
                        f"<td>{stage}</td>{cells}</tr>")
     return "\n".join(out) + "</tbody></table>"

@@ -11,8 +11,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-QUALITY_METRICS = (("penetration_m", "penetration (m)"), ("contact_ratio", "contact ratio"),
-                   ("jitter", "jitter"), ("foot_sliding", "foot sliding"))
+# quality figures drawn first, in this order; any other numeric key follows, sorted
+QUALITY_ORDER = ("penetration_m", "contact_ratio", "hand_object_gap_m", "foot_sliding_m", "foot_sliding",
+                 "jitter_joints", "jitter", "jitter_object", "self_penetration_m")
+QUALITY_COUNTS = ("clips", "frames")   # not figures: how many clips/frames a figure is over
 QUALITY_STAGES = ("raw", "corrected", "augmented")
 COLOURS = {"InterAct": "#4a77b4", "InterAct-X": "#e0863a", "raw": "#9a9a9a", "corrected": "#4a77b4",
            "augmented": "#e0863a", "captured": "#4a77b4"}
@@ -67,26 +69,43 @@ def length_histogram(path: Path, durations: dict[str, np.ndarray], synthetic: bo
     return _save(fig, path, synthetic)
 
 
+def quality_keys(quality: dict[str, dict | None]) -> list[str]:
+    """The figure names in the quality files (numeric keys under raw/corrected/augmented)."""
+    found = {k for q in quality.values() if q for stage in QUALITY_STAGES
+             for k, v in (q.get(stage) or {}).items() if isinstance(v, int | float) and k not in QUALITY_COUNTS}
+    return [k for k in QUALITY_ORDER if k in found] + sorted(found - set(QUALITY_ORDER))
+
+
+def quality_title(key: str) -> str:
+    """``penetration_m`` -> ``penetration (m)``."""
+    return key.removesuffix("_m").replace("_", " ") + (" (m)" if key.endswith("_m") else "")
+
+
 def quality_figure(path: Path, quality: dict[str, dict | None], synthetic: bool) -> Path:
-    """Per metric, bars raw / corrected / augmented per source (absent figures left out)."""
+    """Per figure, bars raw / corrected / augmented per source (absent figures left out)."""
     sources = [s for s, q in quality.items() if q]
-    if not sources:
+    keys = quality_keys(quality)
+    if not sources or not keys:
         fig, ax = plt.subplots(figsize=(8, 1.4), layout="constrained")
         ax.set_axis_off()
         ax.text(0.5, 0.5, "no quality figures: metrics/quality/<source>.json absent for every source",
                 ha="center", va="center", transform=ax.transAxes)
         return _save(fig, path, synthetic)
-    fig, axes = plt.subplots(1, len(QUALITY_METRICS), figsize=(12, 3.4), layout="constrained")
+    cols = min(4, len(keys))
+    rows = -(-len(keys) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.9 * rows), layout="constrained", squeeze=False)
     x = np.arange(len(sources))
     width = 0.8 / len(QUALITY_STAGES)
-    for ax, (key, title) in zip(axes, QUALITY_METRICS, strict=True):
+    for ax, key in zip(axes.ravel(), keys, strict=False):
         for k, stage in enumerate(QUALITY_STAGES):
             values = [quality_value(quality[s], stage, key) for s in sources]
             ax.bar(x + (k - 1) * width, [np.nan if v is None else v for v in values], width,
                    label=stage, color=COLOURS[stage])
         ax.set_xticks(x, sources, rotation=45, ha="right")
-        ax.set_title(title)
-    axes[0].legend(frameon=False, fontsize=8)
+        ax.set_title(quality_title(key), fontsize=10)
+    for ax in axes.ravel()[len(keys):]:
+        ax.set_axis_off()
+    axes[0, 0].legend(frameon=False, fontsize=8)
     return _save(fig, path, synthetic)
 
 

@@ -51,7 +51,8 @@ def project(tmp_path_factory, body_models_root) -> Path:  # noqa: F811
     quality = folder / "metrics" / "quality"
     quality.mkdir(parents=True)
     (quality / "grab.json").write_text(json.dumps({
-        stage: {"penetration_m": p, "contact_ratio": 0.1, "jitter": 0.5, "foot_sliding": 0.01, "clips": 2}
+        stage: {"penetration_m": p, "contact_ratio": 0.1, "jitter_joints": 0.5, "foot_sliding_m": 0.01,
+                "clips": 2, "frames": 16}
         for stage, p in (("raw", 0.02), ("corrected", 0.005), ("augmented", 0.006))}))
     return folder
 
@@ -115,6 +116,8 @@ def test_card_table_figures_thumbnails_and_banner(project):
     assert len(card["samples"]) == 3 and card["synthetic"] is True
     assert {s["seq_id"].partition("/")[0] for s in card["samples"]} == {"grab", "behave"}
     assert any("behave.json: absent" in n for n in card["notes"])
+    assert card["quality"]["grab"]["corrected"]["penetration_m"] == 0.005
+    assert "<th>penetration (m)</th>" in page and "<td>0.005</td>" in page and "<td>0.02</td>" in page
     images = [card["figures"][k] for k in ("actions", "lengths", "quality")] + [s["file"] for s in card["samples"]]
     for name in images:
         assert f"src='{name}'" in page
