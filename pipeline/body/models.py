@@ -54,20 +54,12 @@ def find_model_file(root: str | os.PathLike, family: str, gender: str) -> Path:
 def _load_cached(path: str) -> dict[str, Any]:
     p = Path(path)
     try:
-        data = load_npz(p) if p.suffix == ".npz" else load_pickle(p)
+        data = load_npz(p) if p.suffix == ".npz" else load_pickle(p, body_model=True)
     except Exception as exc:
         raise BodyModelError(f"{p}: unreadable body model file ({exc})") from exc
     if not isinstance(data, dict):
         raise BodyModelError(f"{p}: expected a dict of model arrays, found {type(data).__name__}")
-    return {k: _to_numpy(v) for k, v in data.items()}
-
-
-def _to_numpy(value: Any) -> Any:
-    if hasattr(value, "toarray"):  # scipy.sparse (J_regressor in real .pkl files)
-        return value
-    if hasattr(value, "r"):  # chumpy stand-in (see safe_pickle)
-        return np.asarray(value.r)
-    return value
+    return data
 
 
 def load_model_data(root: str | os.PathLike, family: str, gender: str) -> dict[str, Any]:
@@ -117,7 +109,7 @@ def body_layer(
     import torch
 
     load_model_data(root, family, gender)  # checks family, counts, readability
-    path = _plain_npz(find_model_file(root, family, gender), pad_shapedirs=family == "smplh")
+    path = _plain_npz(find_model_file(root, family, gender), family, pad_shapedirs=family == "smplh")
     kwargs: dict[str, Any] = dict(
         model_type=family, gender=gender, num_betas=num_betas, use_pca=False,
         flat_hand_mean=True, batch_size=batch_size, ext="npz", dtype=dtype or torch.float32,
@@ -135,13 +127,17 @@ def body_layer(
 SMPLX_SHAPE_SPACE = 300
 
 
-def _plain_npz(path: Path, pad_shapedirs: bool = False) -> Path:
-    """``path`` itself if it is an .npz of plain arrays, else a converted cached copy."""
+def _plain_npz(path: Path, family: str, pad_shapedirs: bool = False) -> Path:
+    """``path`` itself if it is an .npz of plain arrays named as smplx expects, else a
+    converted cached copy (smplx takes the model type from the file name's first
+    ``_``-separated word, which AMASS's ``<gender>/model.npz`` does not carry)."""
+    prefix = FAMILIES[family][0]
     needs_pad = pad_shapedirs and np.shape(_load_cached(str(path))["shapedirs"])[-1] < SMPLX_SHAPE_SPACE
-    if path.suffix == ".npz" and not needs_pad and not _has_object_arrays(path):
+    named = path.name.split("_")[0].lower() == family
+    if path.suffix == ".npz" and named and not needs_pad and not _has_object_arrays(path):
         return path
     digest = hashlib.sha256(f"{path.resolve()}:{path.stat().st_mtime_ns}:{needs_pad}".encode()).hexdigest()[:16]
-    out = Path(tempfile.gettempdir()) / "interact-body-models" / f"{path.stem}-{digest}.npz"
+    out = Path(tempfile.gettempdir()) / "interact-body-models" / f"{prefix}_{path.parent.name}-{path.stem}-{digest}.npz"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
         arrays = {}

@@ -1,10 +1,16 @@
 """Restricted unpickling for the pickle-based releases (GRAB npz object arrays, OMOMO
-joblib, InterCap and IMHD pkl).
+joblib, InterCap and IMHD pkl) and for body-model .pkl files.
 
 Unpickling runs whatever callables a file names. These loaders admit only the globals
 needed to rebuild numpy arrays, dtypes, scalars and builtin containers; a file that asks
 for anything else is refused with `UnsafePickleError` naming the file and the global,
 before that global is imported or called.
+
+Body-model pickles (SMPL-H from the MANO site, SMPL-X .pkl) store their arrays as chumpy
+objects and the joint regressor as a scipy.sparse matrix. With ``body_model=True`` those
+globals are answered by inert stand-ins that only record the pickled state, and the
+result holds plain numpy arrays in their place (a chumpy array's ``x``, the sparse
+matrix densified); chumpy is never imported and nothing of scipy is called.
 """
 
 from __future__ import annotations
@@ -36,6 +42,11 @@ ALLOWED_GLOBALS = frozenset(
         ("builtins", "slice"),
         ("builtins", "complex"),
         ("builtins", "bytearray"),
+        ("__builtin__", "set"),  # the same builtins as spelled by protocol <= 2 pickles
+        ("__builtin__", "frozenset"),
+        ("__builtin__", "slice"),
+        ("__builtin__", "complex"),
+        ("__builtin__", "bytearray"),
         ("_codecs", "encode"),  # how protocol-2 pickles spell bytes
         ("copy_reg", "_reconstructor"),
     }
@@ -53,36 +64,100 @@ class UnsafePickleError(pickle.UnpicklingError):
         )
 
 
+# scipy's sparse matrix classes under their old (<= 1.7) and current module names
+SPARSE_GLOBALS = frozenset(
+    (f"scipy.sparse{sep}{fmt}", f"{fmt}_matrix") for sep in (".", "._") for fmt in ("csc", "csr")
+)
+
+
 def _checked(path: str, module: str, name: str) -> None:
     if (module, name) not in ALLOWED_GLOBALS:
         raise UnsafePickleError(path, module, name)
 
 
+class _PickledState:
+    """An inert stand-in for a body-model pickle's chumpy or scipy.sparse object: it keeps
+    the class's name and the state the file gives it, and runs nothing."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.state = args, {}
+
+    def __setstate__(self, state):
+        self.state = state if isinstance(state, dict) else {"state": state}
+
+
+def _stand_in(module: str, name: str) -> type:
+    return type(name, (_PickledState,), {"source": f"{module}.{name}"})
+
+
 class _RestrictedUnpickler(numpy_pickle.NumpyUnpickler):
     """joblib's unpickler (reads plain pickles and joblib's array wrappers) with an allowlist."""
 
-    def __init__(self, path: str, fobj):
+    def __init__(self, path: str, fobj, body_model: bool = False):
         super().__init__(path, fobj, ensure_native_byte_order=True)
         self.encoding = "latin1"  # py2-era pickles store numpy buffers as latin-1 str
+        self.body_model = body_model
 
     def find_class(self, module: str, name: str):
+        if self.body_model and (module.split(".")[0] == "chumpy" or (module, name) in SPARSE_GLOBALS):
+            return _stand_in(module, name)
         _checked(self.filename, module, name)
         if module == "copy_reg":
             module = "copyreg"
         return super().find_class(module, name)
 
 
-def load_pickle(path: str | os.PathLike) -> Any:
-    """Load a pickle or joblib file (optionally compressed) through the allowlist."""
+def _as_array(path: Path, obj: _PickledState) -> np.ndarray:
+    state = obj.state
+    if {"data", "indices", "indptr"} <= state.keys():
+        shape = tuple(int(v) for v in state.get("_shape", state.get("shape", ())))
+        if len(shape) != 2:
+            raise pickle.UnpicklingError(f"{path}: {obj.source} without a 2-d shape (found {shape})")
+        indptr, indices, data = (np.asarray(state[k]) for k in ("indptr", "indices", "data"))
+        by_column = obj.source.endswith("csc_matrix")
+        major_shape = shape[::-1] if by_column else shape  # (compressed axis, other axis)
+        if (indptr.shape != (major_shape[0] + 1,) or indices.shape != data.shape
+                or indptr[0] != 0 or indptr[-1] != data.size or (np.diff(indptr) < 0).any()
+                or (indices.size and not 0 <= indices.min() <= indices.max() < major_shape[1])):
+            raise pickle.UnpicklingError(f"{path}: {obj.source} with inconsistent indptr/indices/data")
+        dense = np.zeros(major_shape, dtype=data.dtype)
+        np.add.at(dense, (np.repeat(np.arange(major_shape[0]), np.diff(indptr)), indices), data)
+        return dense.T if by_column else dense
+    if "x" in state:
+        return np.asarray(state["x"])
+    raise pickle.UnpicklingError(
+        f"{path}: {obj.source} holds no stored array (keys {sorted(state)}): only chumpy arrays "
+        f"with their values ('x') and sparse matrices are read from a body model (nothing was run)"
+    )
+
+
+def _resolve(path: Path, value: Any) -> Any:
+    """``value`` with every stand-in replaced by its numpy array (dicts, lists, tuples)."""
+    if isinstance(value, _PickledState):
+        return _as_array(path, value)
+    if isinstance(value, dict):
+        return {k: _resolve(path, v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value)(_resolve(path, v) for v in value)
+    return value
+
+
+def load_pickle(path: str | os.PathLike, body_model: bool = False) -> Any:
+    """Load a pickle or joblib file (optionally compressed) through the allowlist.
+
+    ``body_model``: also read chumpy arrays and scipy.sparse matrices, as plain numpy
+    arrays (SMPL-H / SMPL-X .pkl files; see the module docstring).
+    """
     path = Path(path)
     with open(path, "rb") as f:
         with numpy_pickle._validate_fileobject_and_memmap(f, str(path), None) as (fobj, _):
             try:
-                return _RestrictedUnpickler(str(path), fobj).load()
+                value = _RestrictedUnpickler(str(path), fobj, body_model=body_model).load()
             except UnsafePickleError:
                 raise
             except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError) as exc:
                 raise pickle.UnpicklingError(f"{path}: corrupt or truncated pickle ({exc})") from exc
+    return _resolve(path, value) if body_model else value
 
 
 def loads(data: bytes, where: str) -> Any:

@@ -40,14 +40,32 @@ def _digest(vertices: np.ndarray, faces: np.ndarray, basis: np.ndarray, cfg: Ass
     return h.hexdigest()[:24]
 
 
+def check_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
+    """Raise ValueError naming the object when (V,3)/(F,3) is no usable surface: too few
+    vertices or faces, non-finite coordinates, face indices outside the vertices, no
+    surface area, or no extent along some axis (no inside for the signed distance)."""
+    v, f = np.asarray(vertices), np.asarray(faces)
+    what = f"object {name!r}: empty or degenerate mesh (vertices {v.shape}, faces {f.shape})"
+    if v.ndim != 2 or v.shape[1:] != (3,) or v.shape[0] < 4 or f.ndim != 2 or f.shape[1:] != (3,) or f.shape[0] < 4:
+        raise ValueError(f"{what}: expected (V>=4, 3) vertices and (F>=4, 3) triangles of a closed surface")
+    if not np.isfinite(v).all():
+        raise ValueError(f"{what}: {int((~np.isfinite(v)).any(axis=1).sum())} vertices are not finite")
+    if f.min() < 0 or f.max() >= v.shape[0]:
+        raise ValueError(f"{what}: face indices span [{f.min()}, {f.max()}], expected [0, {v.shape[0] - 1}]")
+    extent = v.max(axis=0) - v.min(axis=0)
+    tri = v[f].astype(np.float64)
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    if extent.min() <= 1e-6 or area <= 1e-12:
+        raise ValueError(f"{what}: extent {np.round(extent, 6).tolist()} m, surface area {area:.3g} m^2; "
+                         f"expected a surface that encloses a volume")
+
+
 def compute_assets(vertices: np.ndarray, faces: np.ndarray, basis: np.ndarray, cfg: AssetConfig,
                    name: str) -> dict[str, np.ndarray]:
     """sample_points (n,3), bps (B,3), sdf_values (D,H,W), sdf_origin (3,), sdf_spacing () of a mesh."""
+    check_mesh(vertices, faces, name)
     v = torch.as_tensor(np.asarray(vertices, dtype=np.float64))
     f = torch.as_tensor(np.asarray(faces, dtype=np.int64))
-    if v.ndim != 2 or v.shape[0] < 4 or f.ndim != 2 or f.shape[0] < 4:
-        raise ValueError(f"object {name!r}: empty or degenerate mesh "
-                         f"(vertices {tuple(v.shape)}, faces {tuple(f.shape)}); expected a closed surface")
     points = sample_surface_points(v, f, cfg.n_points, cfg.seed)
     dense = sample_surface_points(v, f, cfg.bps_dense_points, cfg.seed + 1)
     deltas, _ = bps_deltas(dense, torch.as_tensor(np.asarray(basis, dtype=np.float64)))

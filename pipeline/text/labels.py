@@ -99,10 +99,20 @@ def lemma_candidates(word: str) -> list[str]:
     return list(dict.fromkeys(out))
 
 
+def _particles(following: Sequence[str]) -> str:
+    """The particles right after a verb (at most two: 'down on'), space-joined."""
+    out = []
+    for word in following:
+        if word.lower() not in PARTICLES:
+            break
+        out.append(word.lower())
+    return " ".join(out)
+
+
 @dataclass(frozen=True)
 class Verb:
     lemma: str
-    particle: str = ""  # "on" in "sits on"; "" when none follows
+    particle: str = ""  # "on" in "sits on", "down on" in "sits down on"; "" when none follows
 
 
 def verbs(text: str, tokens: Sequence[tuple[str, str]] = (), known: Mapping[str, str] | None = None) -> list[Verb]:
@@ -115,8 +125,7 @@ def verbs(text: str, tokens: Sequence[tuple[str, str]] = (), known: Mapping[str,
         out = []
         for i, (word, pos) in enumerate(tokens):
             if pos == "VERB":
-                nxt = tokens[i + 1][0].lower() if i + 1 < len(tokens) else ""
-                out.append(Verb(word.lower(), nxt if nxt in PARTICLES else ""))
+                out.append(Verb(word.lower(), _particles([w for w, _ in tokens[i + 1:i + 3]])))
         return out
     words = _WORD.findall(text)
     out = []
@@ -125,8 +134,7 @@ def verbs(text: str, tokens: Sequence[tuple[str, str]] = (), known: Mapping[str,
             continue
         lemma = next((c for c in lemma_candidates(word) if known is not None and c in known), None)
         if lemma is not None:
-            nxt = words[i + 1].lower() if i + 1 < len(words) else ""
-            out.append(Verb(lemma, nxt if nxt in PARTICLES else ""))
+            out.append(Verb(lemma, _particles(words[i + 1:i + 3])))
     return out
 
 
@@ -144,7 +152,7 @@ def rule_verb(text: str, tokens: Sequence[tuple[str, str]] = (), labels: Sequenc
         label = rules.get(verb.lemma)
         if label is None or label.casefold() not in allowed:
             continue
-        if verb.lemma in preparatory or f"{verb.lemma} {verb.particle}" in preparatory:
+        if verb.lemma in preparatory or f"{verb.lemma} {verb.particle.split(' ')[0]}" in preparatory:
             first_preparatory = first_preparatory or (verb, allowed[label.casefold()])
             continue
         return verb, allowed[label.casefold()]

@@ -26,7 +26,6 @@ from pipeline.text.labels import (
     DATA_DIR,
     check_labels,
     load_verb_rules,
-    object_phrase,
     rule_verb,
     simple_sentence,
     third_person,
@@ -52,9 +51,8 @@ def load_prototypes(path: str | Path = PROTOTYPES_FILE) -> dict[str, list[str]]:
 def prototype_phrases(labels: Sequence[str], prototypes: Mapping[str, Sequence[str]],
                       object_name: str | None) -> tuple[list[str], np.ndarray]:
     """The phrases of every label in order, and (P,) the label index of each. A label with
-    no phrases gets the action template 'A person <label>s the <object>.'. The object code
-    goes in as words (`object_phrase`: 'boxlarge' -> 'large box'), as texts name it."""
-    obj = object_phrase(object_name)
+    no phrases gets the action template 'A person <label>s the <object>.'."""
+    obj = object_name or "object"
     phrases, index = [], []
     for j, label in enumerate(labels):
         own = prototypes.get(label) or [f"A person {third_person(label.lower())} the {{object}}."]

@@ -60,3 +60,29 @@ def test_truncated_and_not_an_archive(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a readable .npz"):
         load_npz(tmp_path / "bad.npz")
+
+
+def _chumpy_like_pickle() -> bytes:
+    """Protocol-2 bytes of {'v': <chumpy.ch.Ch with x>}, written by hand (chumpy is not installed)."""
+    x = pickle.dumps(np.arange(6.0).reshape(2, 3), protocol=2)
+    assert x.startswith(b"\x80\x02") and x.endswith(b".")
+    return (b"\x80\x02}X\x01\x00\x00\x00v" + b"cchumpy.ch\nCh\n)\x81}X\x01\x00\x00\x00x"
+            + x[2:-1] + b"sbs.")
+
+
+def test_chumpy_arrays_only_in_body_model_mode(tmp_path):
+    path = tmp_path / "model.pkl"
+    path.write_bytes(_chumpy_like_pickle())
+    with pytest.raises(UnsafePickleError, match=r"refused to unpickle global 'chumpy.ch.Ch'"):
+        load_pickle(path)
+    value = load_pickle(path, body_model=True)["v"]
+    assert type(value) is np.ndarray and value.shape == (2, 3) and value.sum() == 15.0
+
+
+def test_body_model_mode_still_refuses_other_globals(tmp_path):
+    marker = tmp_path / "pwned"
+    path = tmp_path / "evil.pkl"
+    path.write_bytes(pickle.dumps({"v_template": _Payload(str(marker))}, protocol=2))
+    with pytest.raises(UnsafePickleError, match=r"'(posix|os)\.system'"):
+        load_pickle(path, body_model=True)
+    assert not marker.exists()

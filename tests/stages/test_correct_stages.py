@@ -1,9 +1,12 @@
 """correct@S -> augment@S -> filter@S through the real CLI on a SYNTHETIC fixture build.
 
 One source (GRAB: SMPL-X with per-subject templates), artifacts on, the published
-pipeline up to markers, then the three stages with few iterations (set below, so the
-module runs in about a minute on two free cores): the test is about the wiring, counts,
-columns and metrics; the optimisation's own figures are asserted in tests/optim.
+pipeline up to markers, then the three stages with few iterations (set below): the test is
+about the wiring, counts, columns and metrics; the optimisation's own figures at the
+published iterations are asserted in tests/optim. The module took 7.6 min on the shared
+2-core machine (under ~4x load), 2.7 of them in synth-bodies + synth-sources and 3.4 in
+the runs of correct / augment / filter / markers below; expect about a quarter of that on
+two free cores.
 """
 
 from __future__ import annotations
@@ -42,14 +45,19 @@ def _run(*args, cwd):
     return res
 
 
-def _params(folder, name="params.yaml", **sections):
-    """params.yaml of the temporary project (written as ``name``) with ``sections`` updated."""
+def _params(folder, **sections):
+    """params.yaml of the temporary project: one SYNTHETIC source, artifacts on, ``sections`` updated."""
     path = write_params(folder, **{"synth.artifacts": True, "executor.kind": "serial"},
                         sources={SOURCE: {"root": str(folder / "sources" / SOURCE)}})
-    params = yaml.safe_load(path.read_text())
+    return _variant(path, path.name, **sections)
+
+
+def _variant(base, name, **sections):
+    """A copy of the params file ``base`` (as ``name`` beside it) with ``sections`` updated."""
+    params = yaml.safe_load(base.read_text())
     for section, values in sections.items():
         params[section].update(values)
-    path = folder / name
+    path = base.parent / name
     path.write_text(yaml.safe_dump(params))
     return path
 
@@ -64,15 +72,12 @@ def build(tmp_path_factory):
                  ("correct", "--source", SOURCE), ("augment", "--source", SOURCE), ("filter", "--source", SOURCE)]:
         _run(*step, "-p", str(params), cwd=folder)
     # planted: offsets far beyond what the arms reach, few iterations
-    planted = _params(folder, "planted.yaml", correct=FAST["correct"],
-                      augment={**FAST["augment"], "iterations": 1, "n_variants": 1, "horizontal_range_m": 2.0,
-                               "vertical_range_m": 0.3})
-    diverging = _params(folder, "diverging.yaml",
-                        correct={**FAST["correct"], "body_lr": 1e4, "body_iterations": 5, "device": "cuda"})
+    planted = _variant(params, "planted.yaml", augment={"iterations": 1, "n_variants": 1, "horizontal_range_m": 2.0,
+                                                        "vertical_range_m": 0.3})
+    diverging = _variant(params, "diverging.yaml", correct={"body_lr": 1e4, "body_iterations": 5, "device": "cuda"})
     res = _run("correct", "--source", SOURCE, "--out", str(folder / "diverged"), "--metrics",
                str(folder / "diverged.json"), "-p", str(diverging), cwd=folder)
     (folder / "diverged.log").write_text(res.stderr)
-    _params(folder, **FAST)  # params.yaml as the build used it
     data = folder / "data"
     _run("augment", "--source", SOURCE, "--in", str(data / "correct" / SOURCE), "--out", str(folder / "planted-aug"),
          "--metrics", str(folder / "planted-aug.json"), "-p", str(planted), cwd=folder)

@@ -1,10 +1,14 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
+import yaml
 from pydantic import ValidationError
 
 from pipeline.text.config import AnnotateParams
 from pipeline.text.labels import ACTION_LABELS
+from schemas.params import ParamsError, load_params
 
 
 def test_defaults_are_offline_with_the_paper_labels():
@@ -27,3 +31,18 @@ def test_a_key_where_its_variable_name_belongs_is_rejected_without_echo():
 def test_bad_values_rejected(bad):
     with pytest.raises(ValidationError):
         AnnotateParams(**bad)
+
+
+def test_params_file_sections_and_no_key_echo_through_load_params(tmp_path):
+    repo = Path(__file__).resolve().parents[2]
+    raw = yaml.safe_load((repo / "params.yaml").read_text())
+    p = load_params(repo / "params.yaml")
+    assert p.annotate == AnnotateParams() and p.annotate.backend == "offline"  # params.yaml = the defaults
+    assert p.split.ratios["h2o"] == 1 / 11 and p.split.official_test is None
+    secret = "sk-live-0123456789abcdef"
+    raw["annotate"]["llm"]["api_key_env"] = secret
+    bad = tmp_path / "params.yaml"
+    bad.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ParamsError) as err:
+        load_params(bad)
+    assert "annotate.llm.api_key_env" in str(err.value) and secret not in str(err.value)

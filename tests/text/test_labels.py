@@ -120,3 +120,9 @@ def test_object_codes_in_words(code, words):
 def test_simple_sentence_names_the_object_in_words():
     verb, _ = rule_verb("A person lifts the large box.")
     assert simple_sentence(verb, "boxlarge") == "A person lifts the large box."
+
+
+def test_two_particles_kept_for_the_simplified_sentence():
+    verb, label = rule_verb("A person turns around and sits down on the chair.")
+    assert (verb, label) == (Verb("sit", "down on"), "Sit")
+    assert simple_sentence(verb, "chairwood") == "A person sits down on the wooden chair."
