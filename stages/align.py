@@ -28,11 +28,10 @@ from pipeline.exec.stage_loop import (
 from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
 from pipeline.motion.clips import annotated_cuts, even_cuts
 from pipeline.store import StageReader
-from pipeline.text.annotations import Annotations, clip_name, read_file, read_folder
+from pipeline.text.annotations import read_path
 from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
 
 # Annotation file suffix -> format (InterAct text#start#end CSV, HumanML3D text files).
-ANNOTATION_FORMATS = {".csv": "interact", ".txt": "humanml3d"}
 
 
 @lru_cache(maxsize=8)
@@ -127,26 +126,6 @@ def setup_planes(reader: StageReader, in_dir: Path, params, config: dict) -> dic
     return planes
 
 
-def read_annotations(path: Path, durations: dict[str, float]) -> dict[str, Annotations]:
-    """Annotation files under ``path`` (one file, or a folder's .csv and .txt files) keyed
-    by `clip_name` (the sequence or clip the file annotates); ``durations`` (name -> s)
-    makes a range past the end of its sequence an issue."""
-    path = Path(path)
-    if path.is_file():
-        fmt = ANNOTATION_FORMATS.get(path.suffix.lower())
-        if fmt is None:
-            raise ValueError(f"{path}: annotation file suffix {path.suffix!r}: expected one of "
-                             f"{sorted(ANNOTATION_FORMATS)} (.csv: text#start#end, .txt: caption#tokens#start#end)")
-        return {clip_name(path): read_file(path, fmt, durations.get(clip_name(path)))}
-    if not path.is_dir():
-        raise FileNotFoundError(f"{path}: annotation file or folder not found (sources.<source>.annotations)")
-    out: dict[str, Annotations] = {}
-    for suffix, fmt in ANNOTATION_FORMATS.items():
-        for name, found in read_folder(path, fmt, durations, pattern=f"*{suffix}").items():
-            out.setdefault(name, Annotations()).extend(found)
-    return out
-
-
 def sequence_segments(reader: StageReader, path: Path) -> tuple[dict[str, list], dict[str, list], int]:
     """seq_id -> [(start s, end s, "<file>:<line>")] of the annotation lines with a time
     range in the file named after the sequence, seq_id -> [(item, reason)] of that file's
@@ -159,7 +138,7 @@ def sequence_segments(reader: StageReader, path: Path) -> tuple[dict[str, list],
     segments: dict[str, list] = {}
     issues: dict[str, list] = {}
     files = 0
-    for name, found in sorted(read_annotations(path, durations).items()):
+    for name, found in sorted(read_path(path, durations).items()):
         sid = by_name.get(name)
         if sid is None:
             continue
