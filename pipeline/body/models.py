@@ -2,10 +2,12 @@
 
 The user lays models out as the smplx package expects under ``body_models.root``:
 ``smplx/SMPLX_{NEUTRAL,MALE,FEMALE}.npz`` (or .pkl), ``smplh/SMPLH_{MALE,FEMALE,NEUTRAL}.pkl``
-(or .npz), or the AMASS layout ``smplh/{male,female,neutral}/model.npz``. Files are read
-here without running pickled code (`pipeline.io.safe_pickle`). smplx itself unpickles
-whatever file it is given, so it only ever gets an .npz of plain arrays: the original
-when it holds nothing else, otherwise a converted copy in a cache folder.
+(or .npz), or the AMASS layout ``smplh/{male,female,neutral}/model.npz`` (10 or 16 betas).
+Files are read here without running pickled code (`pipeline.io.safe_pickle`; the chumpy
+arrays and sparse J_regressor of the published .pkl files become numpy arrays, chumpy is
+not needed). smplx itself unpickles whatever file it is given, so it only ever gets an
+.npz of plain arrays: the original when it holds nothing else, otherwise a converted copy
+in a cache folder.
 """
 
 from __future__ import annotations

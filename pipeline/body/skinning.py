@@ -18,7 +18,9 @@ pass at those vertices to float precision and are differentiable in every input.
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import torch
@@ -36,6 +38,19 @@ from pipeline.geometry.rotations import axis_angle_to_matrix
 # frames per batch of the one-shape path: keeps its working arrays (the (J,4,3,N) maps are
 # ~0.9 MB in float32) in cache; measured 512-2048 about equal, 4096+ ~30% slower
 FRAME_CHUNK = 1024
+
+
+@lru_cache(maxsize=1)
+def _pool(workers: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(workers, thread_name_prefix="subset-skinning")
+
+
+def _frame_pool() -> ThreadPoolExecutor:
+    """Threads that skin frame batches side by side (inference only): each batch is a
+    chain of ~100 small tensor ops, and running batches in parallel scales over cores where
+    splitting every op across threads (torch's intra-op threads) waits at each op's end,
+    badly so on a shared machine. Torch ops release the GIL."""
+    return _pool(max(1, torch.get_num_threads()))
 
 
 def shape_blend(template: torch.Tensor, directions: torch.Tensor, betas: torch.Tensor) -> torch.Tensor:
@@ -186,19 +201,22 @@ class SubsetSkinner(torch.nn.Module):
         shift = transl.to(dtype)[:, None]
         if betas.dim() == 1 or betas.shape[0] == 1:
             shape = self.shape(betas)
-            verts, joints = [], []
-            for start in range(0, full_pose.shape[0], FRAME_CHUNK):
-                pose = full_pose[start:start + FRAME_CHUNK].to(dtype)
-                if pose.requires_grad:
-                    local = local_affine(axis_angle_to_matrix(pose), shape.offsets)
-                else:
-                    local = local_affine_axis_angle(pose, shape.offsets)
-                v, j = pose_one_shape(local, shape, self.tree, self.weights, self.correctives)
-                verts.append(v)
-                joints.append(j)
-            if not verts:
-                return full_pose.new_zeros(0, self.weights.shape[0], 3), full_pose.new_zeros(0, self.n_joints, 3)
-            return torch.cat(verts) + shift, torch.cat(joints) + shift
+            pose = full_pose.to(dtype)
+            grad_mode = torch.is_grad_enabled()  # thread-local: carried into the pool's threads
+
+            def batch(start: int) -> tuple[torch.Tensor, torch.Tensor]:
+                with torch.set_grad_enabled(grad_mode):
+                    p = pose[start:start + FRAME_CHUNK]
+                    local = (local_affine(axis_angle_to_matrix(p), shape.offsets) if p.requires_grad and grad_mode
+                             else local_affine_axis_angle(p, shape.offsets))
+                    return pose_one_shape(local, shape, self.tree, self.weights, self.correctives)
+
+            starts = range(0, pose.shape[0], FRAME_CHUNK)
+            if not starts:
+                return pose.new_zeros(0, self.weights.shape[0], 3), pose.new_zeros(0, self.n_joints, 3)
+            grad = grad_mode and (pose.requires_grad or betas.requires_grad)
+            parts = list(_frame_pool().map(batch, starts) if not grad and len(starts) > 1 else map(batch, starts))
+            return (torch.cat([v for v, _ in parts]) + shift, torch.cat([j for _, j in parts]) + shift)
         rot = axis_angle_to_matrix(full_pose.to(dtype))
         rest, joints = self.shaped_rest(betas.expand(rot.shape[0], -1))  # (N,K,3), (N,J,3)
         local = local_affine(rot, parent_offsets(joints, self.parents))

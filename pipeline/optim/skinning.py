@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import torch
 
-from pipeline.body.kinematics import forward_kinematics, tree_levels
+from pipeline.body.kinematics import forward_kinematics
 from pipeline.body.skinning import (
     FixedShapeSkinning,
     SubsetSkinner,
@@ -47,7 +47,6 @@ class HandSkinning(torch.nn.Module):
         if any(parents[j] not in chain and parents[j] != WRISTS[0] for j in left):
             raise ValueError(f"HandSkinning: left-hand joints {left} do not hang off wrist {WRISTS[0]}")
         self.register_buffer("local_parents", torch.tensor(local_parents))
-        self.levels = tree_levels(self.local_parents)
         with torch.no_grad():
             rest, joints = shaped_rest(skinner, betas)
             posed, world_r, world_t = forward_kinematics(body_rotations, joints, skinner.parents)

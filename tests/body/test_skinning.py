@@ -93,9 +93,13 @@ def test_joint_major_rodrigues_matches_geometry():
 
 
 @pytest.mark.parametrize("family", ["smplx", "smplh"])
-def test_one_shape_path_with_correctives_and_gradients(body_models_root, family):
+def test_one_shape_path_with_correctives_and_gradients(body_models_root, family, monkeypatch):
     """betas (B,): the folded fast path, with stand-in correctives (real models have them);
-    no_grad (joint-major Rodrigues) and grad (geometry's Rodrigues) give the same result."""
+    no_grad (joint-major Rodrigues, frame batches on the thread pool) and grad (geometry's
+    Rodrigues, batches in turn) give the same result."""
+    import pipeline.body.skinning as skinning
+
+    monkeypatch.setattr(skinning, "FRAME_CHUNK", 8)  # 20 frames: three batches
     layer = body_layer(body_models_root, family, "neutral", num_betas=16, dtype=torch.float64)
     g = torch.Generator().manual_seed(5)
     layer.posedirs = torch.randn(layer.posedirs.shape, generator=g, dtype=torch.float64) * 1e-3
