@@ -10,7 +10,6 @@ and metrics/annotate/<source>.json.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pyarrow as pa
@@ -26,7 +25,7 @@ from pipeline.exec.stage_loop import (
     run_sequence_stage,
 )
 from pipeline.store import StageReader
-from pipeline.store.tables import REJECT_SCHEMA, read_table, write_table
+from pipeline.store.tables import REJECT_SCHEMA, read_table
 from pipeline.text.annotations import AnnotationIssue
 from pipeline.text.attach import (
     clip_texts,
@@ -43,7 +42,6 @@ from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_di
 
 TEXTS = "texts.parquet"
 TEXT_REJECTS = "text_rejects.parquet"
-LIST_COLUMNS = ("text", "text_origin", "text_rephrased", "text_simplified")
 MAX_PRINTED = 200  # issues printed one by one; all of them are in text_rejects.parquet
 
 
@@ -54,33 +52,13 @@ def add_columns_worker(task: SequenceTask) -> SequenceResult:
 
 
 def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, columns: dict[str, dict],
-                      progress: bool):
-    """Write ``out_dir`` = ``in_dir`` with per-clip index columns added, the text list columns
-    typed list<string>. Serial on purpose: the frames are copied unchanged, so workers would
-    only add pickling of ``columns``."""
-    writer = run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
-                                worker=add_columns_worker, executor=make_executor("serial", 1, progress),
-                                config=columns, on_error="fail")
-    retype_list_columns(Path(out_dir) / "sequences.parquet", LIST_COLUMNS)
-    return writer
-
-
-def write_beside(table, path: Path) -> None:
-    """A table written next to a stage's shards, renamed into place (never half-written)."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    write_table(table, tmp)
-    os.replace(tmp, path)
-
-
-def retype_list_columns(path: Path, names: tuple[str, ...]) -> None:
-    """Cast ``names`` of a written index to list<string>: the store infers column types from
-    values, and a column that is empty in every row (no rephrasing offline) comes out list<null>."""
-    table = read_table(path)
-    fields = [pa.field(f.name, pa.list_(pa.string())) if f.name in names and pa.types.is_list(f.type)
-              and pa.types.is_null(f.type.value_type) else f for f in table.schema]
-    if fields == list(table.schema):
-        return
-    write_beside(table.cast(pa.schema(fields, metadata=table.schema.metadata)), path)
+                      progress: bool, tables: dict[str, pa.Table] | None = None):
+    """Write ``out_dir`` = ``in_dir`` with per-clip index columns added (and ``tables``
+    beside the shards, in the same atomic commit). Serial on purpose: the frames are copied
+    unchanged, so workers would only add pickling of ``columns``."""
+    return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
+                              worker=add_columns_worker, executor=make_executor("serial", 1, progress),
+                              config=columns, on_error="fail", tables=tables)
 
 
 def open_input(params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None
@@ -168,14 +146,13 @@ def annotate(
     columns = {sid: clip_columns(texts[sid], answers[sid], cfg.labels) for sid in texts}
     per_text = [row for sid in texts for row in text_rows(sid, texts[sid], answers[sid], cfg.labels)]
 
-    try:
-        writer = copy_with_columns("annotate", source, src, out, columns, params.executor.progress)
-    except StageFailed as err:
-        fail(str(err))
-    write_beside(text_table(per_text), out / TEXTS)
     bad_lines = [{"stage": "annotate", "item": f"{i.file}:{i.line}", "reason": i.reason, "file": i.file,
                   "field": "text"} for i in issues]
-    write_beside(pa.Table.from_pylist(bad_lines, schema=REJECT_SCHEMA), out / TEXT_REJECTS)
+    tables = {TEXTS: text_table(per_text), TEXT_REJECTS: pa.Table.from_pylist(bad_lines, schema=REJECT_SCHEMA)}
+    try:
+        writer = copy_with_columns("annotate", source, src, out, columns, params.executor.progress, tables)
+    except StageFailed as err:
+        fail(str(err))
 
     figures = summary(columns, per_text, cfg.labels)
     report = {"source": source, "synthetic": params.synthetic, "backend": cfg.backend,

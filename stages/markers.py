@@ -128,9 +128,11 @@ def markers(
     for why in bad_objects.values():
         console.print(f"[yellow]rejected object[/yellow] {why}", highlight=False)
     config = derived_config(params, reader, objects)
-    for family in {r for r in reader.index.column("body_model").to_pylist()}:
+    # every (family, gender) the clips use, up front: a missing model stops the stage once
+    used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
+    for family, gender in sorted(set(used)):
         try:
-            body_layer(params.body_models.root, family, "neutral")
+            body_layer(params.body_models.root, family, gender)
         except BodyModelError as err:
             fail(str(err))
     out = out_dir or stage_dir(params, "markers", source)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from pipeline.exec.executors import Executor
 from pipeline.store import StageReader, StageWriter
@@ -71,12 +72,13 @@ def run_sequence_stage(
     on_error: str = "skip",
     objects: dict[str, dict[str, np.ndarray]] | None = None,
     skip: dict[str, str] | None = None,
+    tables: dict[str, pa.Table] | None = None,
 ) -> StageWriter:
     """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
 
     Objects and non-sequence statics (e.g. v_template/<subject>) are carried over unless
     ``objects`` replaces them. Sequences in ``skip`` (seq_id -> reason) are rejected without
-    running. Returns the (closed) writer, whose counts reconcile:
+    running; ``tables`` (file name -> Parquet table) are written beside the shards. Returns the (closed) writer, whose counts reconcile:
     every input sequence is in the output (possibly as several clips) or in rejects.
     """
     reader = StageReader(in_dir)
@@ -108,6 +110,8 @@ def run_sequence_stage(
                 writer.reject(sid, "the stage produced nothing for this sequence")
         for name, arrays in sorted(carried.items()):
             writer.add_object(name, arrays)
+        for filename, table in sorted((tables or {}).items()):
+            writer.add_table(filename, table)
         for key, value in sorted(shared.items()):
             writer.add_static(key, value)
     return writer

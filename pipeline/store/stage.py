@@ -57,6 +57,13 @@ BASE_SCHEMA = pa.schema(
     ]
 )
 
+# Types of the columns later stages add, where values alone cannot tell them (an offline
+# build leaves `text_rephrased` empty in every row, which would infer as list<null>).
+STAGE_COLUMN_TYPES: dict[str, pa.DataType] = {
+    **{name: pa.list_(pa.string()) for name in ("text", "text_origin", "text_rephrased", "text_simplified")},
+    **{name: pa.string() for name in ("parent_id", "origin", "action", "text_backend", "segment", "sequence")},
+}
+
 
 class ContractError(ValueError):
     """Data handed to the writer that breaks the contract (names the sequence and field)."""
@@ -97,6 +104,7 @@ class StageWriter:
         self._objects: dict[str, dict[str, np.ndarray]] = {}
         self._object_attrs: dict[str, dict[str, Any]] = {}
         self._rejects: list[dict[str, str]] = []
+        self._tables: dict[str, pa.Table] = {}
         self.n_input = 0
 
     def __enter__(self) -> StageWriter:
@@ -118,6 +126,14 @@ class StageWriter:
         return len(self._rejects)
 
     # -- adding data -------------------------------------------------------------------
+    def add_table(self, filename: str, table: pa.Table) -> None:
+        """A stage-specific Parquet table written beside the shards in the same atomic commit
+        (e.g. annotate's ``texts.parquet``)."""
+        reserved = {SEQUENCES, REJECTS, FRAMES, STATICS, OBJECTS, MANIFEST}
+        if filename in reserved or "/" in filename or not filename.endswith(".parquet"):
+            raise ContractError(f"extra table {filename!r}: expected a new '<name>.parquet', not one of {sorted(reserved)}")
+        self._tables[filename] = table
+
     def add_sequence(
         self,
         row: dict[str, Any],
@@ -225,6 +241,8 @@ class StageWriter:
             for key, value in sorted(self._objects[name].items()):
                 _write_whole(group, key, value)
         write_table(pa.Table.from_pylist(self._rejects, schema=REJECT_SCHEMA), tmp / REJECTS)
+        for filename, table in sorted(self._tables.items()):
+            write_table(table, tmp / filename)
         manifest = StageManifest(
             stage=self.stage, source=self.source, n_input=self.n_input,
             n_sequences=len(self._rows), n_rejected=len(self._rejects), n_frames=self._n_frames,
@@ -248,7 +266,7 @@ def _rows_table(rows: list[dict[str, Any]]) -> pa.Table:
     extra = sorted({k for r in rows for k in r} - set(REQUIRED_COLUMNS))
     columns = {f.name: pa.array([r[f.name] for r in rows], type=f.type) for f in BASE_SCHEMA}
     for name in extra:
-        columns[name] = pa.array([r.get(name) for r in rows])
+        columns[name] = pa.array([r.get(name) for r in rows], type=STAGE_COLUMN_TYPES.get(name))
     return pa.table(columns)
 
 

@@ -39,8 +39,8 @@ def test_missing_body_model_stops_the_stage(clean_build, tmp_path):
     res = _run_markers(tmp_path, clean_build / "data" / "align" / SOURCE, clean_build / "cache")
     out = res.stdout + res.stderr
     assert res.returncode == 1, out[-2000:]
-    assert f"no smplh neutral body model under {tmp_path / 'bodies'}" in out
-    assert "smplh/SMPLH_NEUTRAL.npz" in out and "body_models.root" in out
+    assert f"no smplh female body model under {tmp_path / 'bodies'}" in out
+    assert "smplh/SMPLH_FEMALE.npz" in out and "body_models.root" in out
     assert not (tmp_path / "out").exists()
 
 
@@ -48,14 +48,14 @@ def test_missing_body_model_stops_the_stage(clean_build, tmp_path):
 @pytest.mark.parametrize("fault", ["vertex_count", "other_family"])
 def test_wrong_body_model_file_stops_the_stage(clean_build, tmp_path, fault):
     bodies = _bodies(tmp_path, clean_build)
-    target = bodies / "smplh" / "SMPLH_NEUTRAL.npz"
+    target = bodies / "smplh" / "SMPLH_FEMALE.npz"  # the first (family, gender) the stage checks
     if fault == "vertex_count":
         data = dict(np.load(target))
         data["v_template"] = data["v_template"][:-10]
         np.savez(target, **data)
         expected = f"{target}: v_template has shape (6880, 3), expected (6890, 3) for smplh"
     else:
-        shutil.copy(bodies / "smplx" / "SMPLX_NEUTRAL.npz", target)
+        shutil.copy(bodies / "smplx" / "SMPLX_FEMALE.npz", target)
         expected = f"{target}: v_template has shape (10475, 3), expected (6890, 3) for smplh (that is a smplx model)"
     res = _run_markers(tmp_path, clean_build / "data" / "align" / SOURCE, clean_build / "cache")
     out = res.stdout + res.stderr

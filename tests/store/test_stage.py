@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import zarr
@@ -170,3 +171,18 @@ def test_killed_writer_leaves_previous_output_or_none(tmp_path, previous):
     write(out, make_sequences(3, seed=1))
     assert len(StageReader(out).seq_ids) == 3
     assert [p.name for p in out.parent.iterdir()] == ["grab"]
+
+
+def test_stage_columns_keep_their_type_and_extra_tables_land_with_the_commit(tmp_path, sequences):
+    rows, frames, statics = sequences[0]
+    out = tmp_path / "typed"
+    texts = pa.table({"seq_id": [rows["seq_id"]], "text": ["a person lifts the box"]})
+    with StageWriter(out, "annotate", "grab", synthetic=True) as w:
+        w.add_sequence({**rows, "text_rephrased": [], "parent_id": None}, frames, statics)
+        w.add_table("texts.parquet", texts)
+        with pytest.raises(ContractError, match="sequences.parquet"):
+            w.add_table("sequences.parquet", texts)
+    index = pq.read_table(out / "sequences.parquet")
+    assert index.schema.field("text_rephrased").type == pa.list_(pa.string())  # not list<null>
+    assert index.schema.field("parent_id").type == pa.string()
+    assert pq.read_table(out / "texts.parquet").column("text").to_pylist() == ["a person lifts the box"]
