@@ -37,6 +37,25 @@ def filter_worker(task: SequenceTask) -> SequenceResult:
     return SequenceResult(outputs=[(row, frames, statics)])
 
 
+def dropped_with_parents(reader: StageReader, params: FilterParams) -> dict[str, str]:
+    """seq_id -> reason for the captured clips `filter_clip` drops (only with
+    ``params.captured``) and for every augmented clip whose parent is among them: a clip
+    derived from a dropped capture is not released without it."""
+    if not params.captured:
+        return {}
+    rows = reader.index.to_pylist()
+    out = {}
+    for row in rows:
+        if row.get("origin") != "augmented":
+            reason = filter_clip(reader.frames(row["seq_id"]), clip_report(row), params)
+            if reason is not None:
+                out[row["seq_id"]] = reason
+    for row in rows:
+        if row.get("origin") == "augmented" and row.get("parent_id") in out:
+            out[row["seq_id"]] = f"parent {row['parent_id']} rejected: {out[row['parent_id']]}"
+    return out
+
+
 def quality_table(source_rows: list[dict], kept_rows: list[dict]) -> dict:
     """Table 2 of one source: raw (the markers output), corrected (every captured clip after
     correction) and augmented (the augmented clips the filter kept)."""
@@ -68,14 +87,15 @@ def filter_stage(
     params = params_or_exit(params_path)
     src = in_dir or stage_dir(params, "augment", source)
     try:
-        rows = StageReader(src).index.to_pylist()
+        source_reader = StageReader(src)
     except FileNotFoundError as err:
         fail(str(err))
+    rows = source_reader.index.to_pylist()
     out = out_dir or stage_dir(params, "filter", source)
     try:
         writer = run_sequence_stage(stage="filter", source=source, in_dir=src, out_dir=out, worker=filter_worker,
                                     executor=executor_from(params), config=params.filter.model_dump(mode="json"),
-                                    on_error=params.on_error)
+                                    on_error=params.on_error, skip=dropped_with_parents(source_reader, params.filter))
     except StageFailed as err:
         fail(str(err))
     reader = StageReader(out)

@@ -224,3 +224,23 @@ def test_a_diverged_correction_keeps_its_input_and_says_why(build):
     assert json.loads((build / "diverged.json").read_text())["diverged"] == len(touching)
     if not torch.cuda.is_available():  # that run asked for cuda
         assert "device cuda asked for, but torch sees no GPU: running on the CPU" in (build / "diverged.log").read_text()
+
+
+def test_a_dropped_capture_takes_its_augmented_clips_with_it(build, tmp_path):
+    # filter.captured with a penetration bound every captured clip exceeds: all captures go,
+    # and each augmented clip goes with its parent, naming it
+    strict = _variant(build / "params.yaml", "strict.yaml", filter={"captured": True, "max_penetration_m": 1e-9})
+    _run("filter", "--source", SOURCE, "--in", str(build / "data" / "augment" / SOURCE), "--out",
+         str(tmp_path / "out"), "--metrics", str(tmp_path / "m.json"), "--quality", str(tmp_path / "q.json"),
+         "-p", str(strict), cwd=build)
+    augment = _stage(build, "augment")
+    out = StageReader(tmp_path / "out")
+    rejects = {r["item"]: r["reason"] for r in out.rejects().to_pylist()}
+    captured = [s for s in augment.seq_ids if augment.row(s)["origin"] == "mocap"]
+    dropped = [s for s in captured if s in rejects]
+    assert dropped, "no captured clip exceeded a 1e-9 m penetration bound"
+    for sid in augment.seq_ids:
+        parent = augment.row(sid)["parent_id"]
+        if parent in dropped:
+            assert sid in rejects and rejects[sid].startswith(f"parent {parent} rejected: "), rejects.get(sid)
+    assert len(out.seq_ids) + len(rejects) == len(augment.seq_ids)
