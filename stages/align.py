@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from pipeline.body.models import body_layer
 from pipeline.exec.stage_loop import (
     SequenceResult,
     SequenceTask,
@@ -25,21 +24,14 @@ from pipeline.exec.stage_loop import (
     open_reader,
     run_sequence_stage,
 )
+from pipeline.features.clip import body_shape, clip_layer
 from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
 from pipeline.motion.clips import annotated_cuts, even_cuts
 from pipeline.store import StageReader
 from pipeline.text.annotations import read_path
 from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
 
-# Annotation file suffix -> format (InterAct text#start#end CSV, HumanML3D text files).
-
-
-@lru_cache(maxsize=8)
-def _layer(root: str, family: str, gender: str, num_betas: int, subject_key: str | None, in_dir: str):
-    v_template = None
-    if subject_key is not None:
-        v_template = np.asarray(open_reader(in_dir).statics()[subject_key][...])
-    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
+_layer = lru_cache(maxsize=8)(clip_layer)
 
 
 @lru_cache(maxsize=4)
@@ -51,11 +43,8 @@ def _static_keys(in_dir: str) -> frozenset[str]:
 def _sequence(task: SequenceTask):
     """(row, frames, statics, layer, betas, object template) of the task's sequence."""
     row, frames, statics = load_sequence(task)
-    key = f"v_template/{row['subject']}"
-    has_template = key in _static_keys(task.in_dir)
-    num_betas = int(row.get("num_betas") or 16) if not has_template else 10
-    layer = _layer(task.config["body_models_root"], row["body_model"], row["gender"], max(num_betas, 1),
-                   key if has_template else None, task.in_dir)
+    num_betas, key = body_shape(row, _static_keys(task.in_dir))
+    layer = _layer(task.config["body_models_root"], row["body_model"], row["gender"], num_betas, key, task.in_dir)
     obj = open_reader(task.in_dir).objects().get(row["object"], {}).get("vertices")
     return row, frames, statics, layer, statics["betas"][: layer.num_betas], obj
 

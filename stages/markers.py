@@ -21,10 +21,9 @@ from pipeline.exec.stage_loop import (
     SequenceTask,
     StageFailed,
     load_sequence,
-    open_reader,
     run_sequence_stage,
 )
-from pipeline.features.clip import body_shape, derived_arrays
+from pipeline.features.clip import body_shape, clip_layer, derived_arrays
 from pipeline.features.interaction import FeatureConfig
 from pipeline.geometry.bps import bps_basis, load_bps_basis
 from pipeline.objects.assets import AssetConfig, object_assets
@@ -37,15 +36,6 @@ app = typer.Typer(
 
 
 @lru_cache(maxsize=8)
-def clip_layer(root: str, family: str, gender: str, num_betas: int, template_key: str | None, in_dir: str):
-    """The float32 body layer of a clip (`pipeline.features.clip.body_shape` gives num_betas
-    and template_key; the subject's v_template is read from ``in_dir``'s statics)."""
-    v_template = None
-    if template_key is not None:
-        v_template = np.asarray(open_reader(in_dir).statics()[template_key][...])
-    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
-
-
 @lru_cache(maxsize=8)
 def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
              subject_key: str | None, in_dir: str) -> SubsetSkinner:

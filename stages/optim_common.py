@@ -18,10 +18,10 @@ from pipeline.exec.stage_loop import (
     open_reader,
     run_sequence_stage,
 )
-from pipeline.features.clip import body_shape
+from pipeline.features.clip import body_shape, clip_layer
 from pipeline.store import StageReader, StageWriter
 from stages.common import console, executor_from, fail
-from stages.markers import clip_layer, derived_config
+from stages.markers import derived_config
 
 OBJECT_ASSETS = ("sdf_values", "sdf_origin", "sdf_spacing", "sample_points")
 

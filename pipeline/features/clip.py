@@ -10,10 +10,12 @@ from collections.abc import Iterable
 import numpy as np
 import torch
 
+from pipeline.body.models import body_layer
 from pipeline.body.skinning import SubsetSkinner, full_pose
 from pipeline.features.interaction import FeatureConfig, interaction_features
 from pipeline.motion.canonical import canonical_frame
 from pipeline.motion.world import transform_sequence
+from pipeline.store import StageReader
 
 # the 52 joints both families share: 22 body + 2 x 15 hand (SMPL-X's jaw and eyes dropped)
 SHARED_JOINTS = {"smplh": list(range(52)), "smplx": list(range(22)) + list(range(25, 55))}
@@ -29,6 +31,15 @@ def body_shape(row: dict, template_keys: Iterable[str]) -> tuple[int, str | None
     if key in set(template_keys):
         return 10, key
     return int(row.get("num_betas") or 16), None
+
+
+def clip_layer(root: str, family: str, gender: str, num_betas: int, template_key: str | None, stage_dir: str):
+    """The float32 smplx layer of a clip (`body_shape` gives ``num_betas`` and
+    ``template_key``; the subject's v_template is read from ``stage_dir``'s statics)."""
+    v_template = None
+    if template_key is not None:
+        v_template = np.asarray(StageReader(stage_dir).statics()[template_key][...])
+    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
 
 
 def derived_arrays(frames: dict[str, np.ndarray], betas: np.ndarray, skinner: SubsetSkinner, family: str,

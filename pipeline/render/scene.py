@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from pipeline.body.forward import body_vertices
-from pipeline.body.models import body_layer
+from pipeline.features.clip import body_shape, clip_layer
 from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.store import StageReader
 
@@ -40,23 +40,16 @@ class ClipGeometry:
     synthetic: bool
 
 
-@lru_cache(maxsize=8)
-def _layer(root: str, family: str, gender: str, num_betas: int, stage_dir: str, subject_key: str | None):
-    v_template = None
-    if subject_key is not None:
-        v_template = np.asarray(StageReader(stage_dir).statics()[subject_key][...])
-    return body_layer(root, family, gender, num_betas=num_betas, v_template=v_template)
+_layer = lru_cache(maxsize=8)(clip_layer)
 
 
-def clip_layer(reader: StageReader, seq_id: str, body_models_root) -> tuple[object, np.ndarray]:
+def clip_layer_of(reader: StageReader, seq_id: str, body_models_root) -> tuple[object, np.ndarray]:
     """(smplx layer, betas (B,)) of a clip: its subject's template when statics has one."""
     row = reader.row(seq_id)
     statics = reader.statics()
-    key = f"v_template/{row['subject']}"
-    has_template = "v_template" in statics and row["subject"] in statics["v_template"]
-    num_betas = 10 if has_template else max(int(row.get("num_betas") or 16), 1)
-    layer = _layer(str(body_models_root), row["body_model"], row["gender"], num_betas, str(reader.path),
-                   key if has_template else None)
+    templates = [f"v_template/{k}" for k in statics["v_template"].array_keys()] if "v_template" in statics else []
+    num_betas, key = body_shape(row, templates)
+    layer = _layer(str(body_models_root), row["body_model"], row["gender"], num_betas, key, str(reader.path))
     betas = np.zeros(layer.num_betas)
     if "betas" in statics:
         given = reader.static(seq_id, "betas")[: layer.num_betas]
@@ -74,7 +67,7 @@ def clip_geometry(reader: StageReader, seq_id: str, body_models_root, frames: np
     lo, hi = (int(idx.min()), int(idx.max()) + 1) if idx.size else (0, 0)
     window = reader.frames(seq_id, POSE_ARRAYS, start=lo, stop=hi)
     pose = {k: np.asarray(v)[idx - lo] for k, v in window.items()}
-    layer, betas = clip_layer(reader, seq_id, body_models_root)
+    layer, betas = clip_layer_of(reader, seq_id, body_models_root)
     verts, joints = body_vertices(layer, pose, betas, joints=True)
     obj = reader.objects().get(row["object"])
     obj_verts = obj_faces = None
