@@ -14,16 +14,6 @@ from schemas.shards import FRAME_ARRAYS
 OBJECT_AT = np.array([0.8, 0.9, 0.5])   # the box's centre: at the body's left front, hand height
 
 
-@pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory) -> Path:
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.getbasetemp() / "synth_body_models"
-    if not (root / "smplx" / "SMPLX_NEUTRAL.npz").is_file():
-        write_body_models(root)
-    return root
-
-
 def write_stage(folder: Path, clips: list[tuple[str, int]], synthetic: bool = True,
                 extra=None) -> Path:
     """A stage folder with clips (seq_id, n_frames): rest pose walking along +x, a box beside.

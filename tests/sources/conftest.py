@@ -39,16 +39,6 @@ CAMERA_SOURCES = ("behave", "intercap", "chairs")  # arbitrary camera tilt, yaw 
 
 
 @pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory) -> Path:
-    """SYNTHETIC SMPL-H / SMPL-X model files in the smplx layout."""
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.mktemp("body_models")
-    write_body_models(root)
-    return root
-
-
-@pytest.fixture(scope="session")
 def body_models(body_models_root) -> BodyModels:
     """The body models the ingest stage gives ``adapter.read``."""
     return BodyModels(str(body_models_root))

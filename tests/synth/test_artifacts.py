@@ -18,16 +18,6 @@ FIELDS = ("transl", "global_orient", "body_pose", "left_hand_pose", "right_hand_
           "object_translation")
 
 
-@pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory):
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.getbasetemp() / "synth_body_models"
-    if not (root / "smplx" / "SMPLX_NEUTRAL.npz").is_file():
-        write_body_models(root)
-    return root
-
-
 @pytest.fixture(scope="module")
 def box_scene(body_models_root):
     """A two-handed box carry (flat palms on flat faces)."""

@@ -25,16 +25,6 @@ FPS = 30.0
 SHARED = ("grab", "behave", "omomo")  # checked by default; the rest under -m slow
 
 
-@pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory):
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.getbasetemp() / "synth_body_models"
-    if not (root / "smplx" / "SMPLX_NEUTRAL.npz").is_file():
-        write_body_models(root)
-    return root
-
-
 def _mesh_arrays(source: str, name: str):
     mesh = object_mesh(source, name)
     return np.asarray(mesh.vertices), np.asarray(mesh.faces, np.int64)

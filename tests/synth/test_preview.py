@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from PIL import Image
 
 from pipeline.synth.clip import SYNTHETIC_LABEL
@@ -12,16 +11,6 @@ from pipeline.synth.preview import render_preview
 
 BODY_RGB = np.array([0.45, 0.6, 0.85])
 OBJECT_RGB = np.array([0.85, 0.45, 0.15])
-
-
-@pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory):
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.getbasetemp() / "synth_body_models"
-    if not (root / "smplx" / "SMPLX_NEUTRAL.npz").is_file():
-        write_body_models(root)
-    return root
 
 
 def _share_of_hue(pixels: np.ndarray, rgb: np.ndarray) -> float:
