@@ -9,7 +9,6 @@ and metrics/annotate/<source>.json.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pyarrow as pa
@@ -38,7 +37,7 @@ from pipeline.text.attach import (
 from pipeline.text.backends import make_annotator
 from pipeline.text.chat import EndpointError
 from pipeline.text.clip_columns import annotate_clips, clip_columns, summary, text_rows, text_table
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir, write_metrics
 
 TEXTS = "texts.parquet"
 TEXT_REJECTS = "text_rejects.parquet"
@@ -70,13 +69,6 @@ def open_input(params, stage: str, previous: str, source: str, in_dir: Path | No
         return StageReader(src), src, out
     except FileNotFoundError as err:
         fail(str(err))
-
-
-def write_metrics(path: Path | None, stage: str, source: str, report: dict) -> None:
-    """metrics/<stage>/<source>.json (or ``path``), keys sorted: same figures, same bytes."""
-    path = path or Path("metrics") / stage / f"{source}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
 
 
 def _report_issues(issues: list[AnnotationIssue]) -> None:
@@ -163,7 +155,7 @@ def annotate(
               "synthetic_truth_action_agreement": {
                   "agree": sum(columns[sid]["action"] == a for sid, a in truth_actions.items()),
                   "clips": len(truth_actions)}}
-    write_metrics(metrics, "annotate", source, report)
+    write_metrics(metrics or Path("metrics") / "annotate" / f"{source}.json", report)
     console.print(f"annotate {source}: {figures['clips_with_text']}/{figures['clips']} clips with text, "
                   f"{figures['texts']} texts, {figures['clips_without_text']} clips without text, "
                   f"{len(issues)} annotation lines skipped -> {out}", highlight=False)

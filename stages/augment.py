@@ -13,9 +13,9 @@ import typer
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import AugmentParams, augment_clip
 from pipeline.quality.posed import POSE_KEYS
-from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir, write_metrics
 from stages.markers import clip_derived
-from stages.optim_common import figure_columns, load_clip, run_clip_stage, write_metrics
+from stages.optim_common import figure_columns, load_clip, run_clip_stage
 
 # columns that describe the captured clip's correction, not its augmentations
 CAPTURED_ONLY = ("before_", "after_", "correct_")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -43,3 +44,9 @@ def stage_dir(params: Params, stage: str, source: str | None = None) -> Path:
     """data/<stage>/<source>/ (or data/<stage>/ for stages without a source)."""
     base = params.data_dir / stage
     return base / source if source else base
+
+
+def write_metrics(path: Path, report: dict) -> None:
+    """A DVC metrics file (JSON, keys sorted: the same figures give the same bytes)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")

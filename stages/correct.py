@@ -12,9 +12,9 @@ from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import CorrectParams, correct_clip
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.quality.summary import dataset_figures
-from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir, write_metrics
 from stages.markers import clip_derived
-from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_stage, write_metrics
+from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_stage
 
 
 def correct_worker(task: SequenceTask) -> SequenceResult:

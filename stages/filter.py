@@ -18,8 +18,16 @@ from pipeline.exec.stage_loop import (
 from pipeline.optim import FilterParams, filter_clip
 from pipeline.quality.summary import dataset_figures
 from pipeline.store import StageReader
-from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
-from stages.optim_common import prefixed, write_metrics
+from stages.common import (
+    PARAMS_OPTION,
+    console,
+    executor_from,
+    fail,
+    params_or_exit,
+    stage_dir,
+    write_metrics,
+)
+from stages.optim_common import prefixed
 
 
 def clip_report(row: dict) -> dict:

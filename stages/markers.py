@@ -28,7 +28,15 @@ from pipeline.features.interaction import FeatureConfig
 from pipeline.geometry.bps import bps_basis, load_bps_basis
 from pipeline.objects.assets import AssetConfig, object_assets
 from pipeline.store import StageReader
-from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+from stages.common import (
+    PARAMS_OPTION,
+    console,
+    executor_from,
+    fail,
+    params_or_exit,
+    stage_dir,
+    write_metrics,
+)
 
 app = typer.Typer(
     help="Stage markers@<source> (`interact markers --source S`) and marker tools (`interact markers correspond`).",
@@ -138,9 +146,7 @@ def markers(
         fail(str(err))
     report = {"source": source, "clips": writer.n_sequences, "rejected": writer.n_rejected,
               "synthetic": params.synthetic, **_correspondence_metric(params)}
-    path = metrics or Path("metrics") / "markers" / f"{source}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    write_metrics(metrics or Path("metrics") / "markers" / f"{source}.json", report)
     console.print(f"markers {source}: {writer.n_sequences} clips, {writer.n_rejected} rejected -> {out}")
 
 

@@ -3,7 +3,6 @@ in a worker, report figures as Parquet columns, metrics files."""
 
 from __future__ import annotations
 
-import json
 import math
 from functools import lru_cache
 from pathlib import Path
@@ -101,8 +100,3 @@ def figure_columns(report: dict, prefix: str, skip: tuple[str, ...] = ("seconds"
 def prefixed(row: dict, prefix: str) -> dict:
     """The columns of ``row`` starting with ``prefix``, without it (None back to NaN)."""
     return {k[len(prefix):]: (float("nan") if v is None else v) for k, v in row.items() if k.startswith(prefix)}
-
-
-def write_metrics(path: Path, doc: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2, sort_keys=True) + "\n")

@@ -17,7 +17,7 @@ from pipeline.release.build import (
     build_releases,
 )
 from pipeline.release.inputs import load_quality
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir, write_metrics
 
 
 def _params_hash(params) -> str:
@@ -60,5 +60,4 @@ def release(
                         "subjects": t.subjects, "rejected": m.n_rejected}
         console.print(f"{name}: {t.clips} clips ({t.augmented} augmented), {t.hours:.3f} h, {t.texts} texts, "
                       f"{t.objects} objects, {m.n_rejected} rejected -> {out / name}", highlight=False)
-    metrics.parent.mkdir(parents=True, exist_ok=True)
-    metrics.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    write_metrics(metrics, report)

@@ -22,8 +22,8 @@ from pipeline.split.assign import (
     unmatched_held_out,
     unmatched_official,
 )
-from stages.annotate import copy_with_columns, open_input, write_metrics
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit
+from stages.annotate import copy_with_columns, open_input
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit, write_metrics
 
 MAX_LISTED = 50  # unmatched official names listed in the metrics (all are counted)
 
@@ -80,6 +80,6 @@ def split(
         "official_unmatched_names": official_missing[:MAX_LISTED],
         "held_out_objects_without_clips": held_missing, "rejected": writer.n_rejected,
     }
-    write_metrics(metrics, "split", source, report)
+    write_metrics(metrics or Path("metrics") / "split" / f"{source}.json", report)
     summary = ", ".join(f"{t} {counts[t]['train']}/{counts[t]['val']}/{counts[t]['test']}" for t in TASKS)
     console.print(f"split {source}: {len(columns)} clips, train/val/test {summary} -> {out}", highlight=False)

@@ -12,7 +12,7 @@ import pyarrow.parquet as pq
 import pytest
 from PIL import Image
 
-from tests.render.conftest import body_models_root, write_stage  # noqa: F401  (a fixture)
+from tests.render.conftest import write_stage
 from tests.stages.conftest import interact, write_params
 
 ACTIONS = ["Carry", "Lift", "Sit"]
