@@ -13,7 +13,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from schemas.agree import at_most
 
 
 class _Section(BaseModel):
@@ -99,6 +101,13 @@ class CorrectParams(_Optimisation):
     """[ours] squared range-of-motion violations per hand-pose component."""
     hand_limits: Path | None = None
     """Range-of-motion limits file (JSON, `pipeline.optim.hand_limits`); null: the packaged one."""
+
+    @model_validator(mode="after")
+    def _contact_ramp(self) -> CorrectParams:
+        # c_i ramps linearly from 1 at touch to 0 at release: (release - d) / (release - touch)
+        at_most(self, "contact_touch_m", "contact_release_m", "the contact indicator ramps down from "
+                "touch to release", strict=True)
+        return self
 
 
 class AugmentParams(_Optimisation):

@@ -11,11 +11,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 # annotate / split are defined beside the code that reads them (one definition each)
 from pipeline.split.config import SplitParams
 from pipeline.text.config import AnnotateParams
+from schemas.agree import SettingsConflict, at_most
 from schemas.optim import AugmentParams, CorrectParams, FilterParams
 
 SOURCE_NAMES = ("grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd")
@@ -100,11 +101,21 @@ class AlignParams(_Section):
                 raise ValueError(f"unknown source {name!r}; allowed: {', '.join(SOURCE_NAMES)}")
         return value
 
+    @model_validator(mode="after")
+    def _clip_lengths(self) -> AlignParams:
+        # even_cuts aims at the target but never exceeds the maximum, and clips under the
+        # minimum are rejected: min > max keeps no clip, target > max is never reached
+        at_most(self, "min_clip_frames", "clip_max_frames", "every clip would be rejected as too short")
+        at_most(self, "clip_target_frames", "clip_max_frames", "clips are cut at the maximum, so the target is never reached")
+        at_most(self, "min_clip_frames", "clip_target_frames", "clips aimed at the target would be rejected as too short")
+        return self
+
 
 class MarkerParams(_Section):
     sets: dict[Literal["smplh", "smplx"], str] = {"smplh": "synthetic_smplh", "smplx": "synthetic_smplx"}
-    """Marker set per body-model family: a name in pipeline/body/marker_sets/ or a .json path.
-    Use smplh / smplx (the published ids) with real body models."""
+    """Marker set per body-model family: smplh / smplx (packaged: the published ids, for real
+    body models), the name of a set in body_models.root (``<root>/<name>.json``; synth-bodies
+    writes synthetic_smplh / synthetic_smplx beside its models), or a .json path."""
     object_points: int = Field(340, ge=16, le=100000)
     """Surface points per object for the eta feature."""
     bps_basis: Path | None = None
@@ -207,7 +218,10 @@ def _message(err: ValidationError, path: str, model: type[BaseModel]) -> str:
         value = e.get("input")
         if "api_key_env" in loc:  # a key pasted where its variable's NAME belongs is never echoed
             value = "<hidden>"
-        if e["type"] == "extra_forbidden":
+        conflict = (e.get("ctx") or {}).get("error")
+        if isinstance(conflict, SettingsConflict):  # names both keys, not the whole section
+            lines.append(f"{path}: {conflict.describe('.'.join(str(x) for x in loc))}")
+        elif e["type"] == "extra_forbidden":
             lines.append(f"{path}: unknown key '{key}' (value {value!r}); allowed keys here: "
                          f"{_allowed(model, loc) or 'see schemas/params.py'}")
         elif e["type"] == "missing":
@@ -217,15 +231,43 @@ def _message(err: ValidationError, path: str, model: type[BaseModel]) -> str:
     return "\n".join(lines)
 
 
+def duplicate_keys(node: yaml.Node, where: str = "") -> list[str]:
+    """Every key given twice in one mapping of a composed YAML document, as
+    ``'a.b' given twice (lines 3 and 9)``. PyYAML keeps the last value silently."""
+    found: list[str] = []
+    if isinstance(node, yaml.MappingNode):
+        first: dict[str, int] = {}
+        for key, value in node.value:
+            if key.tag == "tag:yaml.org,2002:merge" or not isinstance(key, yaml.ScalarNode):
+                continue  # `<<: *anchor` merges are meant to be overridden
+            name = f"{where}.{key.value}" if where else key.value
+            line = key.start_mark.line + 1
+            if key.value in first:
+                found.append(f"'{name}' given twice (lines {first[key.value]} and {line}); "
+                             f"keep one (YAML would silently use the last)")
+            else:
+                first[key.value] = line
+            found += duplicate_keys(value, name)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, value in enumerate(node.value):
+            found += duplicate_keys(value, f"{where}[{i}]")
+    return found
+
+
 def load_params(path: str | Path = "params.yaml") -> Params:
     """Read and validate params.yaml; raise `ParamsError` naming every bad key."""
     path = Path(path)
     if not path.exists():
         raise ParamsError(f"{path}: no params file; run from the project root or pass --params")
     try:
-        raw: Any = yaml.safe_load(path.read_text())
+        text = path.read_text()
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        twice = duplicate_keys(node) if node is not None else []
+        raw: Any = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ParamsError(f"{path}: not valid YAML: {exc}") from None
+    if twice:
+        raise ParamsError("\n".join(f"{path}: key {line}" for line in twice))
     if not isinstance(raw, dict):
         raise ParamsError(f"{path}: expected a mapping of keys at the top level, got {type(raw).__name__}")
     try:

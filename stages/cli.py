@@ -11,12 +11,14 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
+from pipeline.sources import get_adapter
 from stages.align import align
 from stages.annotate import annotate
 from stages.augment import augment
 from stages.card import card
-from stages.common import PARAMS_OPTION, params_or_exit
+from stages.common import PARAMS_OPTION, fail, params_or_exit
 from stages.correct import correct
+from stages.dag_cmd import app as dag_app
 from stages.filter import filter_stage
 from stages.ingest import ingest
 from stages.inspect_cmd import inspect
@@ -46,9 +48,29 @@ app.add_typer(params_app, name="params")
 
 @params_app.command("check")
 def params_check(params: Path = PARAMS_OPTION) -> None:
-    """Validate params.yaml; exit 2 with a message naming each bad key."""
+    """Validate params.yaml: every key and value, settings that must agree (e.g.
+    align.min_clip_frames <= align.clip_max_frames), keys given twice, and each
+    sources.<name>.options against that source's reader. Exit 2 naming each problem."""
     p = params_or_exit(params)
-    Console().print(f"{params}: valid; sources {', '.join(p.sources)}; task {p.task}")
+    errors = []
+    for name, source in sorted(p.sources.items()):
+        try:  # each adapter validates its own options (the same call ingest makes)
+            get_adapter(name, dict(source.options))
+        except ValueError as err:  # pydantic's ValidationError is a ValueError
+            errors += [f"{params}: {line}" for line in str(err).splitlines()]
+    if errors:
+        fail("\n".join(errors), 2)
+    ex = p.executor
+    Console().print(
+        f"{params}: OK\n"
+        f"  sources     {', '.join(f'{n} ({s.root})' for n, s in p.sources.items())}\n"
+        f"  options     {', '.join(f'{n}: {dict(s.options)}' for n, s in p.sources.items() if s.options) or 'defaults'}\n"
+        f"  body_models {p.body_models.root}{' (SYNTHETIC build)' if p.synthetic else ''}\n"
+        f"  executor    {ex.kind} x{ex.workers}; on_error {p.on_error}; task {p.task}; seed {p.seed}\n"
+        f"  clips       {p.align.min_clip_frames}..{p.align.clip_max_frames} frames (target "
+        f"{p.align.clip_target_frames}) at {p.resample.fps:g} fps",
+        highlight=False, soft_wrap=True,
+    )
 
 
 @params_app.command("show")
@@ -74,6 +96,7 @@ app.command("split", rich_help_panel="Data stages")(split)
 app.command("release", rich_help_panel="Data stages")(release)
 app.command("card", rich_help_panel="Data stages")(card)
 app.command("render", rich_help_panel="Tools")(render)
+app.add_typer(dag_app, name="dag", rich_help_panel="Tools")
 
 
 if __name__ == "__main__":
