@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from pipeline.exec import Executor, make_executor
+from pipeline.exec import Executor, ExecutorUnavailable, make_executor
 from schemas.params import Params, ParamsError, load_params
 
 console = Console(stderr=True, soft_wrap=True)
@@ -37,7 +37,10 @@ def fail(message: str, code: int = 1) -> None:
 
 def executor_from(params: Params) -> Executor:
     ex = params.executor
-    return make_executor(ex.kind, ex.workers, ex.progress, ex.address)
+    try:
+        return make_executor(ex.kind, ex.workers, ex.progress, ex.address)
+    except ExecutorUnavailable as err:  # e.g. kind ray without ray installed: a set-up error
+        fail(str(err))
 
 
 def stage_dir(params: Params, stage: str, source: str | None = None) -> Path:

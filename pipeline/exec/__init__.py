@@ -5,6 +5,7 @@ Workers return arrays; the stage process alone writes shards (one writer per sha
 
 from pipeline.exec.executors import (
     Executor,
+    ExecutorUnavailable,
     Outcome,
     ProcessExecutor,
     RayExecutor,
@@ -14,6 +15,7 @@ from pipeline.exec.executors import (
 
 __all__ = [
     "Executor",
+    "ExecutorUnavailable",
     "Outcome",
     "ProcessExecutor",
     "RayExecutor",

@@ -6,7 +6,13 @@ so a stage decides per item whether to reject it (``on_error: skip``) or stop.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
+import os
+import signal
+import sys
+import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -87,8 +93,40 @@ class SerialExecutor(Executor):
                 bar.stop()
 
 
+# Linux prctl option: the kernel sends this signal when the parent dies (<linux/prctl.h>)
+PR_SET_PDEATHSIG = 1
+PARENT_POLL_S = 0.5
+
+
+def exit_with_parent(parent_pid: int) -> None:
+    """Pool-worker initializer: the worker dies with the stage process, even on ``kill -9``.
+
+    Linux: the kernel kills it (``prctl(PR_SET_PDEATHSIG, SIGKILL)``); the parent may
+    have died before that call, hence the ppid check after it. Elsewhere, and as a second
+    guard, a daemon thread exits when the worker is handed to another parent. (The signal
+    fires when the parent *thread* that started the worker ends: `ProcessExecutor.map`
+    starts and drains its pool in one thread.)
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # no prctl: the watchdog below still holds
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="exit-with-parent").start()
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
 class ProcessExecutor(Executor):
-    """A local pool of ``workers`` spawned processes (spawn: safe with torch and threads)."""
+    """A local pool of ``workers`` spawned processes (spawn: safe with torch and threads);
+    the workers exit with the stage process (`exit_with_parent`)."""
 
     def __init__(self, workers: int = 2, progress: bool = True):
         self.workers, self.progress = workers, progress
@@ -100,7 +138,8 @@ class ProcessExecutor(Executor):
         bar = self._bar(len(items), desc)
         ctx = mp.get_context("spawn")
         try:
-            with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx) as pool:
+            with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                     initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_call, fn, item) for item in items]
                 for future in futures:
                     yield future.result()
@@ -111,16 +150,22 @@ class ProcessExecutor(Executor):
                 bar.stop()
 
 
+class ExecutorUnavailable(RuntimeError):
+    """The executor that params ask for cannot run here (e.g. ray is not installed)."""
+
+
 class RayExecutor(Executor):
     """Ray tasks, for clusters (``pip install ray``; ``address`` of a running cluster or local)."""
 
     def __init__(self, address: str | None = None, num_cpus: int | None = None, progress: bool = True):
         try:
             import ray
-        except ImportError as exc:
-            raise RuntimeError(
-                "executor.kind is 'ray' but ray is not installed: `pip install 'ray>=2.9'`"
-            ) from exc
+        except ImportError:
+            raise ExecutorUnavailable(
+                "executor.kind is 'ray' but the package 'ray' is not installed: install the extra "
+                "with `pip install -e '.[ray]'` (or `pip install 'ray>=2.9'`), or set "
+                "executor.kind: process in params.yaml"
+            ) from None
         self.ray, self.progress = ray, progress
         if not ray.is_initialized():
             ray.init(address=address, num_cpus=num_cpus, include_dashboard=False,

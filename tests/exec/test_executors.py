@@ -33,3 +33,78 @@ def test_process_pool_runs_in_other_processes():
     ex = make_executor("process", workers=2, progress=False)
     values = [o.value for o in ex.map(math.factorial, [10, 12, 14])]
     assert values == [math.factorial(10), math.factorial(12), math.factorial(14)]
+
+
+POOL_SCRIPT = """
+import os, sys, time
+from pipeline.exec import make_executor
+
+def task(marker):
+    with open(marker, "w") as f:
+        f.write(str(os.getpid()))
+    time.sleep(120)
+
+if __name__ == "__main__":
+    folder = sys.argv[1]
+    ex = make_executor("process", workers=2, progress=False)
+    list(ex.map(task, [os.path.join(folder, f"running-{i}") for i in range(4)]))
+"""
+
+
+def _alive(pid: int) -> bool:
+    psutil = pytest.importorskip("psutil")  # a dependency of dvc
+    try:
+        return psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
+def test_no_worker_survives_kill_9_of_its_parent(tmp_path):
+    """Guards: `kill -9` of a stage left its two spawn-pool workers running (orphans of
+    about 750 MB each, until their task ended). Now every worker is gone within 10 s."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    script = tmp_path / "pool.py"
+    script.write_text(POOL_SCRIPT)
+    env = {**os.environ, "PYTHONPATH": str(repo)}
+    parent = subprocess.Popen([sys.executable, str(script), str(tmp_path)], cwd=repo, env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(tmp_path.glob("running-*"))) < 2:  # both workers are inside a task
+            assert parent.poll() is None, "the pool script ended early"
+            assert time.monotonic() < deadline, "the workers never started their tasks"
+            time.sleep(0.2)
+        workers = {int(p.read_text()) for p in tmp_path.glob("running-*")}
+        assert len(workers) == 2 and parent.pid not in workers
+        assert all(_alive(pid) for pid in workers)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        survivors = [pid for pid in workers if _alive(pid)]
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+    for pid in survivors:  # clean up before failing, so a failure leaves nothing running
+        os.kill(pid, signal.SIGKILL)
+    assert not survivors, f"workers {survivors} outlived their killed parent by 10 s"
+
+
+def test_ray_without_ray_names_the_package_and_the_extra():
+    """Guards: executor.kind ray without ray installed ended in a traceback."""
+    import importlib.util
+
+    from pipeline.exec import ExecutorUnavailable
+
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("ray is installed here")
+    with pytest.raises(ExecutorUnavailable) as err:
+        make_executor("ray", workers=2, progress=False)
+    assert "'ray' is not installed" in str(err.value) and "pip install -e '.[ray]'" in str(err.value)
