@@ -4,9 +4,47 @@ stages:
   synth-bodies:
     cmd: interact synth-bodies
     deps:
-      - pipeline/synth/bodies.py
-      - pipeline/synth/body_mesh.py
-      - pipeline/synth/body_rig.py
+      - pipeline/__init__.py
+      - pipeline/body/__init__.py
+      - pipeline/body/forward.py
+      - pipeline/body/kinematics.py
+      - pipeline/body/models.py
+      - pipeline/body/skinning.py
+      - pipeline/exec/__init__.py
+      - pipeline/exec/executors.py
+      - pipeline/features
+      - pipeline/geometry/__init__.py
+      - pipeline/geometry/frames.py
+      - pipeline/geometry/nearest.py
+      - pipeline/geometry/rotations.py
+      - pipeline/io
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/render/__init__.py
+      - pipeline/render/camera.py
+      - pipeline/render/clip.py
+      - pipeline/render/frame.py
+      - pipeline/render/raster.py
+      - pipeline/render/scene.py
+      - pipeline/render/video.py
+      - pipeline/split
+      - pipeline/store
+      - pipeline/synth
+      - pipeline/text/__init__.py
+      - pipeline/text/config.py
+      - pipeline/text/data
+      - pipeline/text/labels.py
+      - pipeline/text/prompts
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/shards.py
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
       - stages/synth.py
     params:
       - synth.bodies_dir
@@ -18,7 +56,47 @@ stages:
     cmd: interact synth-sources
     deps:
       - ${synth.bodies_dir}
+      - pipeline/__init__.py
+      - pipeline/body/__init__.py
+      - pipeline/body/forward.py
+      - pipeline/body/kinematics.py
+      - pipeline/body/models.py
+      - pipeline/body/skinning.py
+      - pipeline/exec/__init__.py
+      - pipeline/exec/executors.py
+      - pipeline/features
+      - pipeline/geometry/__init__.py
+      - pipeline/geometry/frames.py
+      - pipeline/geometry/nearest.py
+      - pipeline/geometry/rotations.py
+      - pipeline/io
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/render/__init__.py
+      - pipeline/render/camera.py
+      - pipeline/render/clip.py
+      - pipeline/render/frame.py
+      - pipeline/render/raster.py
+      - pipeline/render/scene.py
+      - pipeline/render/video.py
+      - pipeline/split
+      - pipeline/store
       - pipeline/synth
+      - pipeline/text/__init__.py
+      - pipeline/text/config.py
+      - pipeline/text/data
+      - pipeline/text/labels.py
+      - pipeline/text/prompts
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/shards.py
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
       - stages/synth.py
     params:
       - sources
@@ -33,10 +111,39 @@ stages:
       deps:
         - ${item.root}
         - ${body_models.root}
-        - pipeline/sources/${key}.py
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/forward.py
+        - pipeline/body/models.py
+        - pipeline/exec/__init__.py
+        - pipeline/exec/executors.py
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/frames.py
+        - pipeline/geometry/nearest.py
+        - pipeline/geometry/rotations.py
+        - pipeline/io
+        - pipeline/sources/__init__.py
         - pipeline/sources/base.py
+        - pipeline/sources/common.py
         - pipeline/sources/ingest.py
+        - pipeline/split
+        - pipeline/store
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
+        - stages/cli.py
+        - stages/common.py
         - stages/ingest.py
+        - pipeline/sources/${key}.py
       params:
         - sources.${key}
         - body_models.root
@@ -52,7 +159,28 @@ stages:
       cmd: interact resample --source ${key}
       deps:
         - data/ingest/${key}
+        - pipeline/__init__.py
+        - pipeline/exec
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/rotations.py
+        - pipeline/motion/__init__.py
         - pipeline/motion/resample.py
+        - pipeline/split
+        - pipeline/store
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
+        - stages/cli.py
+        - stages/common.py
         - stages/resample.py
       params:
         - resample
@@ -68,12 +196,43 @@ stages:
       deps:
         - data/resample/${key}
         - ${body_models.root}
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/forward.py
+        - pipeline/body/kinematics.py
+        - pipeline/body/models.py
+        - pipeline/body/skinning.py
+        - pipeline/exec
+        - pipeline/features
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/frames.py
+        - pipeline/geometry/nearest.py
+        - pipeline/geometry/rotations.py
+        - pipeline/io
+        - pipeline/motion/__init__.py
         - pipeline/motion/align.py
-        - pipeline/motion/ground.py
+        - pipeline/motion/canonical.py
         - pipeline/motion/clips.py
+        - pipeline/motion/ground.py
         - pipeline/motion/world.py
+        - pipeline/split
+        - pipeline/store
+        - pipeline/text/__init__.py
         - pipeline/text/annotations.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
         - stages/align.py
+        - stages/cli.py
+        - stages/common.py
       params:
         - align
         - sources.${key}          # annotations: the segment files clips are cut at
@@ -90,10 +249,37 @@ stages:
       deps:
         - data/align/${key}
         - ${body_models.root}
-        - pipeline/body
-        - pipeline/features/interaction.py
-        - pipeline/features/clip.py
-        - pipeline/objects/assets.py
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/correspond.py
+        - pipeline/body/kinematics.py
+        - pipeline/body/marker_sets
+        - pipeline/body/models.py
+        - pipeline/body/skinning.py
+        - pipeline/exec
+        - pipeline/features
+        - pipeline/geometry
+        - pipeline/io
+        - pipeline/motion/__init__.py
+        - pipeline/motion/canonical.py
+        - pipeline/motion/world.py
+        - pipeline/objects
+        - pipeline/split
+        - pipeline/store
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
+        - stages/cli.py
+        - stages/common.py
         - stages/markers.py
       params:
         - markers
@@ -116,13 +302,51 @@ stages:
       deps:
         - data/markers/${key}
         - ${body_models.root}
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/correspond.py
+        - pipeline/body/kinematics.py
+        - pipeline/body/marker_sets
+        - pipeline/body/models.py
+        - pipeline/body/skinning.py
+        - pipeline/exec
+        - pipeline/features
+        - pipeline/geometry
+        - pipeline/io
+        - pipeline/motion/__init__.py
+        - pipeline/motion/canonical.py
+        - pipeline/motion/world.py
+        - pipeline/objects
         - pipeline/optim
         - pipeline/quality
-        - pipeline/body
-        - pipeline/features
+        - pipeline/split
+        - pipeline/store
+        - pipeline/synth/__init__.py
+        - pipeline/synth/clip.py
+        - pipeline/synth/motion_grips.py
+        - pipeline/synth/motion_kinds.py
+        - pipeline/synth/motion_plan.py
+        - pipeline/synth/motion_rig.py
+        - pipeline/synth/motion_tracks.py
+        - pipeline/synth/motions.py
+        - pipeline/synth/objects.py
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
+        - stages/cli.py
+        - stages/common.py
         - stages/correct.py
-        - stages/optim_common.py
         - stages/markers.py
+        - stages/optim_common.py
       params:
         - correct
         - markers.sets
@@ -146,13 +370,57 @@ stages:
       deps:
         - data/correct/${key}
         - ${body_models.root}
-        - pipeline/optim
-        - pipeline/quality
-        - pipeline/body
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/correspond.py
+        - pipeline/body/kinematics.py
+        - pipeline/body/marker_sets
+        - pipeline/body/models.py
+        - pipeline/body/skinning.py
+        - pipeline/exec
         - pipeline/features
+        - pipeline/geometry
+        - pipeline/io
+        - pipeline/motion/__init__.py
+        - pipeline/motion/canonical.py
+        - pipeline/motion/world.py
+        - pipeline/objects
+        - pipeline/optim
+        - pipeline/quality/__init__.py
+        - pipeline/quality/clip.py
+        - pipeline/quality/distances.py
+        - pipeline/quality/metrics.py
+        - pipeline/quality/posed.py
+        - pipeline/quality/self_contact.py
+        - pipeline/quality/surface.py
+        - pipeline/split
+        - pipeline/store
+        - pipeline/synth/__init__.py
+        - pipeline/synth/clip.py
+        - pipeline/synth/motion_grips.py
+        - pipeline/synth/motion_kinds.py
+        - pipeline/synth/motion_plan.py
+        - pipeline/synth/motion_rig.py
+        - pipeline/synth/motion_tracks.py
+        - pipeline/synth/motions.py
+        - pipeline/synth/objects.py
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
         - stages/augment.py
-        - stages/optim_common.py
+        - stages/cli.py
+        - stages/common.py
         - stages/markers.py
+        - stages/optim_common.py
       params:
         - augment
         - seed
@@ -176,9 +444,50 @@ stages:
       cmd: interact filter --source ${key}
       deps:
         - data/augment/${key}
-        - pipeline/optim/filter.py
-        - pipeline/quality/summary.py
+        - pipeline/__init__.py
+        - pipeline/body/__init__.py
+        - pipeline/body/correspond.py
+        - pipeline/body/kinematics.py
+        - pipeline/body/marker_sets
+        - pipeline/body/models.py
+        - pipeline/body/skinning.py
+        - pipeline/exec
+        - pipeline/features
+        - pipeline/geometry
+        - pipeline/io
+        - pipeline/motion/__init__.py
+        - pipeline/motion/canonical.py
+        - pipeline/motion/world.py
+        - pipeline/objects
+        - pipeline/optim
+        - pipeline/quality
+        - pipeline/split
+        - pipeline/store
+        - pipeline/synth/__init__.py
+        - pipeline/synth/clip.py
+        - pipeline/synth/motion_grips.py
+        - pipeline/synth/motion_kinds.py
+        - pipeline/synth/motion_plan.py
+        - pipeline/synth/motion_rig.py
+        - pipeline/synth/motion_tracks.py
+        - pipeline/synth/motions.py
+        - pipeline/synth/objects.py
+        - pipeline/text/__init__.py
+        - pipeline/text/config.py
+        - pipeline/text/data
+        - pipeline/text/labels.py
+        - pipeline/text/prompts
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
+        - stages/cli.py
+        - stages/common.py
         - stages/filter.py
+        - stages/markers.py
         - stages/optim_common.py
       params:
         - filter
@@ -200,8 +509,21 @@ stages:
       deps:
         - data/filter/${key}
         - ${synth.sources_dir}/truth/${key}
+        - pipeline/__init__.py
+        - pipeline/exec
+        - pipeline/split
+        - pipeline/store
         - pipeline/text
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
         - stages/annotate.py
+        - stages/cli.py
+        - stages/common.py
       params:
         - annotate
         - sources.${key}
@@ -221,9 +543,22 @@ stages:
       cmd: interact split --source ${key}
       deps:
         - data/annotate/${key}
+        - pipeline/__init__.py
+        - pipeline/exec
         - pipeline/split
-        - stages/split.py
+        - pipeline/store
+        - pipeline/text
+        - schemas/__init__.py
+        - schemas/agree.py
+        - schemas/optim.py
+        - schemas/params.py
+        - schemas/release.py
+        - schemas/shards.py
+        - stages/__init__.py
         - stages/annotate.py
+        - stages/cli.py
+        - stages/common.py
+        - stages/split.py
       params:
         - split
         - seed
@@ -240,10 +575,26 @@ stages:
     deps:
       - data/split
       - metrics/quality
+      - pipeline/__init__.py
+      - pipeline/exec/__init__.py
+      - pipeline/exec/executors.py
       - pipeline/release
+      - pipeline/split
       - pipeline/store
-      - pipeline/split/assign.py
+      - pipeline/text/__init__.py
+      - pipeline/text/config.py
+      - pipeline/text/data
+      - pipeline/text/labels.py
+      - pipeline/text/prompts
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/optim.py
+      - schemas/params.py
       - schemas/release.py
+      - schemas/shards.py
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
       - stages/release.py
     params:
       - release
@@ -263,11 +614,46 @@ stages:
       - data/release
       - metrics/quality
       - ${body_models.root}
-      - pipeline/render
+      - pipeline/__init__.py
+      - pipeline/body/__init__.py
+      - pipeline/body/forward.py
+      - pipeline/body/kinematics.py
+      - pipeline/body/models.py
+      - pipeline/body/skinning.py
+      - pipeline/exec/__init__.py
+      - pipeline/exec/executors.py
+      - pipeline/features
+      - pipeline/geometry/__init__.py
+      - pipeline/geometry/frames.py
+      - pipeline/geometry/nearest.py
+      - pipeline/geometry/rotations.py
+      - pipeline/io
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/release/__init__.py
       - pipeline/release/counts.py
+      - pipeline/release/files.py
+      - pipeline/release/index.py
       - pipeline/release/inputs.py
-      - pipeline/body
+      - pipeline/render
+      - pipeline/split
+      - pipeline/store
+      - pipeline/text/__init__.py
+      - pipeline/text/config.py
+      - pipeline/text/data
+      - pipeline/text/labels.py
+      - pipeline/text/prompts
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/shards.py
+      - stages/__init__.py
       - stages/card.py
+      - stages/cli.py
+      - stages/common.py
     params:
       - seed
       - data_dir

@@ -1,0 +1,125 @@
+"""dvc.yaml's code deps cover every project file a stage's command runs (design.md: "dvc.yaml
+code deps cover every project file a stage's command imports"): a change there must show the
+stage as changed in `dvc status`, never leave a stale shard that looks up to date."""
+
+from __future__ import annotations
+
+import shutil
+import textwrap
+from pathlib import Path
+
+import pytest
+from ruamel.yaml import YAML
+
+from pipeline.dag.code_deps import (
+    check_stages,
+    group_code_deps,
+    import_closure,
+    imported_modules,
+    minimal_cover,
+    subcommand_modules,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def repo_stages():
+    return check_stages(ROOT)
+
+
+def test_every_stage_lists_the_code_it_runs(repo_stages):
+    bad = {s.name: s.missing for s in repo_stages if s.missing}
+    assert not bad, "stages whose dvc.yaml deps miss code they import (run `interact dag write`):\n" + \
+        "\n".join(f"  {name}: {', '.join(files)}" for name, files in sorted(bad.items()))
+    # every stage command resolves to a module: a cmd the checker cannot read would pass vacuously
+    assert all(s.files for s in repo_stages), [s.name for s in repo_stages if not s.files]
+
+
+def test_known_imports_are_found(repo_stages):
+    """The two examples the issue names: slerp for resample, safe_pickle and the shared source
+    helpers for ingest; and each ingest stage runs its own adapter only."""
+    by_name = {s.name: set(s.files) for s in repo_stages}
+    assert "pipeline/geometry/rotations.py" in by_name["resample@grab"]
+    assert {"pipeline/sources/common.py", "pipeline/io/safe_pickle.py"} <= by_name["ingest@omomo"]
+    assert "pipeline/sources/omomo.py" in by_name["ingest@omomo"]
+    assert "pipeline/sources/grab.py" not in by_name["ingest@omomo"]
+
+
+def _copy_project_dvc(tmp_path: Path) -> Path:
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy(ROOT / name, tmp_path / name)
+    shutil.copytree(ROOT / ".dvc", tmp_path / ".dvc", ignore=shutil.ignore_patterns("tmp", "cache"))
+    return tmp_path
+
+
+def test_a_removed_dep_is_named_with_its_stage(tmp_path):
+    """On a copy of dvc.yaml with one code dep taken out, the check names the stages and the file."""
+    copy = _copy_project_dvc(tmp_path)
+    yaml = YAML()
+    doc = yaml.load((copy / "dvc.yaml").read_text())
+    deps = doc["stages"]["resample"]["do"]["deps"]
+    assert "pipeline/motion/resample.py" in deps
+    deps.remove("pipeline/motion/resample.py")
+    with (copy / "dvc.yaml").open("w") as fh:
+        yaml.dump(doc, fh)
+    stages = {s.name: s for s in check_stages(copy, ROOT)}
+    assert "pipeline/motion/resample.py" in stages["resample@grab"].missing, stages["resample@grab"].missing
+    assert all(not s.missing for n, s in stages.items() if not n.startswith("resample@"))
+
+
+def _package(tmp_path: Path, files: dict[str, str]) -> Path:
+    for rel, text in files.items():
+        path = tmp_path / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(textwrap.dedent(text))
+    return tmp_path
+
+
+def test_imports_of_every_kind_are_followed(tmp_path):
+    root = _package(tmp_path, {
+        "pipeline/__init__.py": "",
+        "pipeline/a/__init__.py": "from .b import f\n",
+        "pipeline/a/b.py": "def f():\n    from pipeline.c import g\n    return g\n",
+        "pipeline/a/data/table.json": "{}",
+        "pipeline/c.py": "TABLE = {'x': 'pipeline.d.x', 'y': 'pipeline.d.y'}\n",
+        "pipeline/d/__init__.py": "",
+        "pipeline/d/x.py": "",
+        "pipeline/d/y.py": "",
+        "pipeline/e/__init__.py": "",
+        "pipeline/e/z.py": "",
+        "pipeline/unused.py": "",
+        "stages/__init__.py": "",
+        "stages/s.py": "import importlib\nimport pipeline.a\nm = importlib.import_module(f'pipeline.e.{1}')\n",
+    })
+    got = {p.relative_to(root).as_posix() for p in import_closure(["stages.s"], root, key="x")}
+    assert got == {"pipeline/__init__.py", "pipeline/a/__init__.py", "pipeline/a/b.py",
+                   "pipeline/a/data/table.json", "pipeline/c.py", "pipeline/d/__init__.py",
+                   "pipeline/d/x.py", "pipeline/e/__init__.py", "pipeline/e/z.py",
+                   "stages/__init__.py", "stages/s.py"}
+    every_key = {p.relative_to(root).as_posix() for p in import_closure(["stages.s"], root)}
+    assert {"pipeline/d/x.py", "pipeline/d/y.py"} <= every_key
+    named = imported_modules(root / "pipeline/a/__init__.py", "pipeline.a")
+    assert "pipeline.a.b" in named.modules
+
+
+def test_cover_uses_a_folder_only_when_all_of_it_is_needed(tmp_path):
+    root = _package(tmp_path, {"pipeline/__init__.py": "", "pipeline/p/__init__.py": "",
+                               "pipeline/p/one.py": "", "pipeline/p/two.py": ""})
+    assert minimal_cover({"pipeline/p/__init__.py", "pipeline/p/one.py"}, root) == \
+        ["pipeline/p/__init__.py", "pipeline/p/one.py"]
+    assert minimal_cover({"pipeline/p/__init__.py", "pipeline/p/one.py", "pipeline/p/two.py"}, root) == \
+        ["pipeline/p"]
+
+
+def test_foreach_members_share_a_key_template(repo_stages):
+    groups = group_code_deps(repo_stages, ROOT)
+    assert "pipeline/sources/${key}.py" in groups["ingest"]
+    assert not any(f.startswith("pipeline/sources/grab") for f in groups["ingest"])
+
+
+def test_subcommands_map_to_their_modules():
+    commands = subcommand_modules(ROOT)
+    assert commands["ingest"] == "stages.ingest"
+    assert commands["markers"] == "stages.markers"
+    assert commands["dag"] == "stages.dag_cmd"
