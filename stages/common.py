@@ -1,21 +1,31 @@
-"""What every stage command shares: params loading with exit code 2, executor, paths."""
+"""What every stage command shares: params loading with exit code 2, executor, paths, the
+output-folder check and --force, the store's refusals as exit 1, the closing counts line."""
 
 from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import typer
 from rich.console import Console
 
 from pipeline.exec import Executor, ExecutorUnavailable, make_executor
+from pipeline.store import OutputDirError, StageRefused, check_output_dir
 from schemas.params import Params, ParamsError, load_params
 
 console = Console(stderr=True, soft_wrap=True)
 
 PARAMS_OPTION = typer.Option(
     Path("params.yaml"), "--params", "-p", help="params.yaml to read (validated before any work)."
+)
+
+FORCE_OPTION = typer.Option(
+    False, "--force",
+    help="Replace an output folder that another stage or source of this toolkit wrote (its manifest.json "
+         "says so). Never replaces a folder of other files, nor a file.",
 )
 
 
@@ -53,3 +63,34 @@ def write_metrics(path: Path, report: dict) -> None:
     """A DVC metrics file (JSON, keys sorted: the same figures give the same bytes)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+
+
+def check_output(out: Path, stage: str, source: str = "", inputs: Iterable[Path] = (), force: bool = False) -> None:
+    """Stop the stage before any work when it may not replace ``out`` (see
+    `pipeline.store.output`): exit 1 naming the folder and what to do."""
+    try:
+        check_output_dir(out, stage, source, inputs=inputs, force=force)
+    except OutputDirError as err:
+        fail(str(err))
+
+
+@contextmanager
+def refusals() -> Iterator[None]:
+    """The store's refusals (output folder, input source, nothing written, damaged shard) as
+    exit 1 with their message."""
+    try:
+        yield
+    except StageRefused as err:
+        fail(str(err))
+
+
+def print_counts(counts, out: Path | None = None, detail: str = "") -> None:
+    """The line every stage ends with: ``<stage> <source>: N in, K out, R rejected -> <out>``.
+
+    ``counts``: a `StageWriter` or a `StageManifest` (stage, source, n_input, n_sequences,
+    n_rejected); ``out`` defaults to the writer's folder; ``detail`` is the stage's own figures.
+    """
+    out = out if out is not None else counts.out_dir
+    tail = f" ({detail})" if detail else ""
+    console.print(f"{counts.stage} {counts.source}: {counts.n_input} in, {counts.n_sequences} out, "
+                  f"{counts.n_rejected} rejected -> {out}{tail}", highlight=False)

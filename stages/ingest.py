@@ -6,18 +6,31 @@ from pathlib import Path
 
 import typer
 
+from pipeline.body.models import BodyModelError, check_body_models
 from pipeline.exec import Outcome
 from pipeline.sources import get_adapter
 from pipeline.sources.base import SourceError
 from pipeline.sources.ingest import ReadTask, read_item, to_contract
 from pipeline.store import StageWriter
-from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    check_output,
+    console,
+    executor_from,
+    fail,
+    params_or_exit,
+    print_counts,
+    refusals,
+    stage_dir,
+)
 
 
 def ingest(
     source: str = typer.Option(..., "--source", "-s", help="Which source: grab, behave, ..."),
     in_dir: Path | None = typer.Option(None, "--in", help="Release root (default: sources.<source>.root)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/ingest/<source>)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Read one source's release (native layout) into data/ingest/<source>."""
@@ -29,11 +42,16 @@ def ingest(
     if not Path(root).is_dir():
         fail(f"{root}: source root of {source} does not exist; set sources.{source}.root in "
              f"{params_path} to your download (or run `dvc repro synth-sources` for the fixture)")
+    check_output(out, "ingest", source, inputs=[root], force=force)
     options = dict(params.sources[source].options)
     try:
         adapter = get_adapter(source, options)
     except ValueError as err:  # pydantic's ValidationError is a ValueError
         fail(f"{params_path}: sources.{source}.options: {err}", 2)
+    try:  # set-up before any per-item work: without body models every item would be rejected
+        check_body_models(params.body_models.root)
+    except BodyModelError as err:
+        fail(str(err))
     try:  # an unreadable index file (e.g. CHAIRS img_name.npy) stops the stage, naming it
         items = adapter.items(Path(root))
     except (SourceError, OSError, ValueError) as err:
@@ -48,13 +66,16 @@ def ingest(
     tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())))
              for item in items]
     outcomes: list[Outcome] = list(executor_from(params).map(read_item, tasks, f"ingest {source}"))
-    with StageWriter(out, "ingest", source, synthetic=params.synthetic) as writer:
+    with refusals(), StageWriter(out, "ingest", source, synthetic=params.synthetic, inputs=[root],
+                                 force=force) as writer:
         writer.n_input = len(items)
         for outcome in outcomes:
             item = outcome.item.item
             if not outcome.ok:
                 err = outcome.error
-                if params.on_error == "fail" or not isinstance(err, (SourceError, OSError, ValueError)):
+                # a body model missing for one (family, gender) is set-up, not this item's data
+                if params.on_error == "fail" or isinstance(err, BodyModelError) \
+                        or not isinstance(err, (SourceError, OSError, ValueError)):
                     raise typer.Exit(_stop(err, outcome))
                 writer.reject(item, str(err), file=getattr(err, "path", ""), field=getattr(err, "field", ""))
                 continue
@@ -68,11 +89,13 @@ def ingest(
                 writer.add_sequence(*to_contract(source, seq, item, adapter.world_to_yup))
         for name, tpl in sorted(objects.items()):
             writer.add_object(name, {"vertices": tpl.vertices.astype("float32"),
-                                     "faces": tpl.faces.astype("int64")})
+                                     "faces": tpl.faces.astype("int64")}, attrs=tpl.notes)
+            if tpl.notes:  # e.g. InterCap: the first-frame mesh a template came from and the segments' spread
+                console.print(f"ingest {source}: object {name}: "
+                              + ", ".join(f"{k}={v}" for k, v in tpl.notes.items()), highlight=False)
         for subject, v in sorted(templates.items()):
             writer.add_static(f"v_template/{subject}", v.astype("float32"))
-    m = out / "manifest.json"
-    console.print(f"ingest {source}: {len(items)} items -> {out} ({m.read_text().count(chr(10))} manifest lines)")
+    print_counts(writer)
 
 
 def _stop(err: BaseException, outcome: Outcome) -> int:

@@ -13,17 +13,18 @@ from pathlib import Path
 import typer
 
 from pipeline.store.atomic import atomic_dir
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit
+from stages.common import FORCE_OPTION, PARAMS_OPTION, console, fail, params_or_exit, refusals
 
 
 def synth_bodies(
     out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: synth.bodies_dir)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Write SYNTHETIC SMPL-H and SMPL-X body models (smplx layout, male/female/neutral)."""
     params = params_or_exit(params_path)
     out = out_dir or params.synth.bodies_dir
-    with atomic_dir(out) as tmp:
+    with refusals(), atomic_dir(out, stage="synth-bodies", force=force) as tmp:
         written = synth_write_bodies(tmp, params.synth.seed)
     console.print(f"synth-bodies: {len(written) - 1} SYNTHETIC body models -> {out}")
 
@@ -36,6 +37,7 @@ def synth_write_bodies(root: Path, seed: int) -> dict[str, Path]:
 
 def synth_sources(
     out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: synth.sources_dir)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Write SYNTHETIC clips of every enabled source in that source's native layout.
@@ -59,7 +61,7 @@ def synth_sources(
     if not (bodies / "smplx").is_dir():
         fail(f"{bodies}: no synthetic body models; run `interact synth-bodies` first")
     out = out_dir or cfg.sources_dir
-    with atomic_dir(out) as tmp:
+    with refusals(), atomic_dir(out, stage="synth-sources", inputs=[bodies], force=force) as tmp:
         for source in sorted(params.sources):
             fps = import_module(f"pipeline.synth.native.{source}").FPS
             specs = fixture_clips(source, scale=cfg.scale, seed=cfg.seed)

@@ -68,6 +68,9 @@ class ObjectTemplate:
 
     vertices: np.ndarray  # (V,3), centred at its vertex mean
     faces: np.ndarray  # (F,3) int
+    # what the adapter measured about the template (JSON values); ingest keeps them as the
+    # object group's attributes
+    notes: dict[str, Any] = field(default_factory=dict)
 
 
 class SourceAdapter(Protocol):

@@ -1,9 +1,25 @@
 """InterCap: ``Res/<subject 01-10>/<object 01-10>/Seg_<k>/res.pkl``, read as released.
 
 SMPL-X with 10 betas and 12 PCA hand coefficients for a ``flat_hand_mean=False`` layer
-(InterAct's own processing builds ``smplx.create(num_pca_comps=12)``), 30 fps, body and
-object in the camera-1 colour frame (OpenCV: y down). The object pose ``ob_pose`` (aa) /
-``ob_trans`` applies to the raw, uncentred template ``objs/<object id>.ply``.
+(InterAct's ``process/process_intercap.py`` builds ``smplx.create(num_pca_comps=12)``),
+30 fps, body and object in the camera-1 colour frame (OpenCV: y down).
+
+Objects: the release has no template folder. Each segment holds its posed object meshes,
+``Mesh/%05d_second_obj.ply``, which InterCap's fitting code (``prox_second/prox/
+fit_single_frame.py``) writes as ``ob_v @ Rodrigues(ob_pose[i]).T + ob_trans[i]``, i.e.
+``v_i = R(ob_pose[i]) v + ob_trans[i]``. As InterAct's ``process_intercap.py`` does, the
+template of an object id is the first-frame mesh of one segment taken back to the object
+frame, ``v = R(ob_pose[0])^T (v_0 - ob_trans[0])``; here that segment is the first in
+sorted order with a readable mesh and result (InterAct takes the first ``os.listdir``
+gives). Every other segment's first-frame mesh is checked against that template posed by
+its own first pose (``Options.template_tolerance_m``; the spread is in ``ObjectTemplate.
+notes`` and each sequence's ``extra['template_gap_m']``). A template folder of your own
+(``Options.templates``) replaces the built template after the same check. The contract's
+template is then centred at its vertex mean and the poses re-centred with it.
+
+Names follow InterAct (``process_intercap.py``): ``Sub<subject>_Object<object>_Seg_<k>_<object
+name>``, object names from its ``obj_dic`` (08 is ``fantabottle``); genders from its
+``gender_dic``.
 
 Older releases hold ``res_2.pkl`` (a dict like res.pkl) and ``res_1.pkl`` (a list of
 per-frame dicts) instead; both layouts are read, in that order of preference, and the file
@@ -13,11 +29,15 @@ used is recorded in ``NativeSequence.extra['file']``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+import torch
 
+from pipeline.geometry.frames import invert_transform, transform_points
+from pipeline.geometry.nearest import nearest_points
 from pipeline.sources.base import (
     BodyModels,
     NativeSequence,
@@ -30,6 +50,7 @@ from pipeline.sources.common import (
     Y_DOWN_TO_Y_UP,
     AdapterOptions,
     centred_template,
+    file_version,
     hands_from_pca,
     need,
     parse_options,
@@ -38,16 +59,20 @@ from pipeline.sources.common import (
     recentre_pose,
     rotation_matrices,
     sequence_betas,
-    template_mean,
 )
 
 FPS = 30.0
 # Every sequence is in the frame of the one calibrated camera 1 (the ground plane is shared).
 SETUP = "camera 1"
 RESULT_FILES = ("res.pkl", "res_2.pkl", "res_1.pkl")
+# The posed object mesh of a segment's first frame (InterCap's fitting writes one per frame).
+FIRST_MESH = "Mesh/00000_second_obj.ply"
+# Files a template folder of your own may hold per object: the old `objs/<id>.ply`, or the
+# `objects/<name>/<name>.obj` that InterAct's process_intercap.py writes.
+TEMPLATE_FILES = ("{id}.ply", "{name}/{name}.obj")
 OBJECTS = {
     "01": "suitcase", "02": "skateboard", "03": "soccerball", "04": "umbrella", "05": "racket",
-    "06": "toolbox", "07": "chair", "08": "bottle", "09": "cup", "10": "stool",
+    "06": "toolbox", "07": "chair", "08": "fantabottle", "09": "cup", "10": "stool",
 }
 SUBJECT_GENDERS = {
     "01": "male", "02": "male", "03": "female", "04": "male", "05": "male",
@@ -61,6 +86,25 @@ class Options(AdapterOptions):
     default, which InterCap's fits and InterAct's processing use); True: to the flat hand."""
     subject_09_gender: Literal["female", "male"] = "female"
     """Subject 09's gender is disputed; InterAct's processing uses female."""
+    templates: str | None = None
+    """A folder of raw object templates, where you have one (``<id>.ply`` or
+    ``<name>/<name>.obj``, in the frame ``ob_pose``/``ob_trans`` pose); a relative path is
+    taken from the source root. Each is checked against a first-frame mesh before use.
+    None (default): built from the first-frame meshes, as the official processing does."""
+    template_tolerance_m: float = 0.001
+    """Largest gap (m) between a segment's first-frame mesh and the template posed by the
+    segment's ``ob_pose[0]``/``ob_trans[0]`` (nearest-vertex distance, both ways); a
+    segment farther off is rejected, a template folder farther off refused."""
+
+
+@dataclass(frozen=True)
+class RawTemplate:
+    """An object's template in the frame ``ob_pose``/``ob_trans`` pose (not centred)."""
+
+    vertices: np.ndarray  # (V,3)
+    faces: np.ndarray  # (F,3)
+    file: str  # the first-frame mesh it was built from, or the template file used
+    checked: str  # the first-frame mesh it was checked against (its own source when built from one)
 
 
 @dataclass
@@ -84,7 +128,7 @@ class InterCapAdapter:
         if obj_id not in OBJECTS:
             raise SourceError(folder, "object", f"an InterCap object folder {sorted(OBJECTS)}", obj_id)
         gender = SUBJECT_GENDERS[subject] if subject != "09" else self.options.subject_09_gender
-        path = next((folder / f for f in RESULT_FILES if (folder / f).is_file()), None)
+        path = result_file(folder)
         if path is None:
             raise SourceError(folder, "file", f"one of {', '.join(RESULT_FILES)}", "none present")
         data = per_key(path, read_pickle(path))
@@ -105,13 +149,17 @@ class InterCapAdapter:
         left = hands_from_pca(get("left_hand_pose", n_comps), comps_l, mean_l, flat)
         right = hands_from_pca(get("right_hand_pose", n_comps), comps_r, mean_r, flat)
 
-        mesh = root / "objs" / f"{obj_id}.ply"
-        if not mesh.is_file():
-            raise SourceError(path, "object", f"an object with a mesh objs/{obj_id}.ply", obj_id)
-        rotation, translation = recentre_pose(rotation_matrices(get("ob_pose", 3)), get("ob_trans", 3),
-                                              template_mean(mesh))
+        rotation = rotation_matrices(get("ob_pose", 3))
+        translation = get("ob_trans", 3)
+        template = self.template(root, obj_id)
+        gap = float("nan")
+        mesh = folder / FIRST_MESH
+        if mesh.is_file():  # this segment's own first-frame mesh must agree with the template
+            gap = template_gap(template, rotation[0], translation[0], mesh)
+            check_gap(gap, self.options.template_tolerance_m, mesh, template)
+        rotation, translation = recentre_pose(rotation, translation, template.vertices.mean(axis=0))
         return [NativeSequence(
-            name=f"Sub{subject}_Object{obj_id}_{segment}", subject=subject, object=OBJECTS[obj_id],
+            name=sequence_name(subject, obj_id, segment), subject=subject, object=OBJECTS[obj_id],
             gender=gender, body_model="smplx", fps=FPS, file=str(path), betas=betas,
             frames={
                 "body/transl": transl, "body/global_orient": get("global_orient", 3),
@@ -120,16 +168,155 @@ class InterCapAdapter:
                 "object/rotation": rotation, "object/translation": translation,
             },
             extra={"file": path.name, "n_comps": n_comps, "flat_hand_mean": flat, "betas_spread": spread,
-                   "object_id": obj_id, "setup": SETUP},
+                   "object_id": obj_id, "setup": SETUP, "template": template.file, "template_gap_m": gap},
         )]
 
+    def template(self, root: Path, obj_id: str) -> RawTemplate:
+        """The raw template of object ``obj_id`` (see the module docstring); `SourceError`
+        when no segment of the object has a readable first-frame mesh and result."""
+        segments = object_segments(Path(root), obj_id)
+        files = tuple(p for seg in segments for p in (seg / FIRST_MESH, result_file(seg)) if p is not None)
+        return _template(str(root), obj_id, self.options.templates, self.options.template_tolerance_m,
+                         tuple((str(p), *file_version(p)) for p in files))
+
     def objects(self, root: Path) -> dict[str, ObjectTemplate]:
-        base = Path(root) / "objs"
-        return {OBJECTS[obj_id]: centred_template(*read_mesh(base / f"{obj_id}.ply"))
-                for obj_id in sorted(OBJECTS) if (base / f"{obj_id}.ply").is_file()}
+        """Centred templates of the objects with at least one first-frame mesh; ``notes``
+        hold the template's file and how far the other segments' first-frame meshes lie
+        from it (``template_spread_m``: the largest gap; unreadable segments are counted,
+        their own read rejects them)."""
+        out = {}
+        for obj_id in sorted(OBJECTS):
+            segments = [s for s in object_segments(Path(root), obj_id) if (s / FIRST_MESH).is_file()]
+            if not segments:
+                continue
+            try:
+                template = self.template(root, obj_id)
+            except SourceError:
+                if self.options.templates is not None:
+                    raise  # a template folder of your own that fails its check stops the stage
+                continue  # no usable first-frame mesh: each segment's read rejects it, saying so
+            gaps, unread = {}, 0
+            for seg in segments:
+                try:
+                    rotation, translation = first_pose(seg)
+                    gaps[seg.relative_to(root).as_posix()] = template_gap(template, rotation, translation,
+                                                                          seg / FIRST_MESH)
+                except SourceError:
+                    unread += 1
+            worst = max(gaps, key=gaps.get) if gaps else ""
+            tpl = centred_template(template.vertices, template.faces)
+            tpl.notes.update({
+                "template": _relative(template.file, root), "template_checked_against": _relative(template.checked, root),
+                "template_segments": len(gaps), "template_segments_unread": unread,
+                "template_spread_m": float(gaps[worst]) if gaps else None, "template_worst_segment": worst,
+            })
+            out[OBJECTS[obj_id]] = tpl
+        return out
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}
+
+
+def sequence_name(subject: str, obj_id: str, segment: str) -> str:
+    """InterAct's name of a segment: ``Sub01_Object01_Seg_0_suitcase`` (process_intercap.py)."""
+    return f"Sub{subject}_Object{obj_id}_{segment}_{OBJECTS[obj_id]}"
+
+
+def result_file(folder: Path) -> Path | None:
+    """The segment's result file, by `RESULT_FILES` preference; None when it has none."""
+    return next((folder / f for f in RESULT_FILES if (folder / f).is_file()), None)
+
+
+def object_segments(root: Path, obj_id: str) -> list[Path]:
+    """Every segment folder of object ``obj_id``, sorted (subject, segment)."""
+    return sorted(p for p in (root / "Res").glob(f"*/{obj_id}/*") if p.is_dir())
+
+
+def first_pose(folder: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(R(ob_pose[0]) (3,3), ob_trans[0] (3,)) of a segment; `SourceError` when unreadable."""
+    path = result_file(folder)
+    if path is None:
+        raise SourceError(folder, "file", f"one of {', '.join(RESULT_FILES)}", "none present")
+    data = per_key(path, read_pickle(path))
+    pose = frames_of(path, "ob_pose", need(path, data, "ob_pose"), 3)
+    trans = frames_of(path, "ob_trans", need(path, data, "ob_trans"), 3)
+    if not len(pose) or not len(trans):
+        raise SourceError(path, "ob_pose", "at least one frame", 0)
+    return rotation_matrices(pose[0]), trans[0]
+
+
+def unposed(vertices: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Vertices posed by ``v -> R v + t`` back to the object frame, ``R^T (v - t)``:
+    vertices (V,3), rotation (3,3), translation (3,) -> (V,3)."""
+    r, t = invert_transform(torch.as_tensor(rotation, dtype=torch.float64),
+                            torch.as_tensor(translation, dtype=torch.float64))
+    return transform_points(r, t, torch.as_tensor(vertices, dtype=torch.float64)).numpy()
+
+
+def vertex_gap(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest distance from a vertex of ``a`` (N,3) to the nearest of ``b`` (M,3), or the
+    other way round: 0 for the same vertex sets in any order."""
+    ta, tb = torch.as_tensor(a, dtype=torch.float64), torch.as_tensor(b, dtype=torch.float64)
+    return float(max(nearest_points(ta, tb)[2].max(), nearest_points(tb, ta)[2].max()))
+
+
+def template_gap(template: RawTemplate, rotation: np.ndarray, translation: np.ndarray, mesh: Path) -> float:
+    """`vertex_gap` between the first-frame ``mesh`` and the template posed by a segment's
+    first pose (R (3,3), t (3,))."""
+    posed = transform_points(torch.as_tensor(rotation, dtype=torch.float64),
+                             torch.as_tensor(translation, dtype=torch.float64),
+                             torch.as_tensor(template.vertices, dtype=torch.float64)).numpy()
+    return vertex_gap(read_mesh(mesh)[0], posed)
+
+
+def check_gap(gap: float, tolerance: float, mesh: Path, template: RawTemplate, file: Path | None = None) -> None:
+    if not gap <= tolerance:
+        raise SourceError(file or mesh, "vertices",
+                          f"within {tolerance} m of the first-frame mesh {mesh} (template {template.file} posed "
+                          "by ob_pose[0], ob_trans[0]; sources.intercap.options.template_tolerance_m)",
+                          f"{gap:.6g} m")
+
+
+def template_file(root: Path, folder: str, obj_id: str) -> Path:
+    """The file of object ``obj_id`` in a template folder of your own (`TEMPLATE_FILES`)."""
+    base = Path(folder) if Path(folder).is_absolute() else root / folder
+    names = [base / f.format(id=obj_id, name=OBJECTS[obj_id]) for f in TEMPLATE_FILES]
+    found = next((p for p in names if p.is_file()), None)
+    if found is None:
+        raise SourceError(base, "templates", f"a template of object {obj_id} ({OBJECTS[obj_id]}): one of "
+                          f"{', '.join(p.relative_to(base).as_posix() for p in names)}", "none present")
+    return found
+
+
+@lru_cache(maxsize=32)
+def _template(root: str, obj_id: str, folder: str | None, tolerance: float, files: tuple) -> RawTemplate:
+    # ``files`` (path, mtime, size) of every candidate: a changed file rebuilds the template
+    base = Path(root)
+    candidates = [seg for seg in object_segments(base, obj_id) if (seg / FIRST_MESH).is_file()]
+    for seg in candidates:
+        try:
+            rotation, translation = first_pose(seg)
+            vertices, faces = read_mesh(seg / FIRST_MESH)
+        except SourceError:
+            continue  # a broken segment: its own read rejects it
+        mesh = seg / FIRST_MESH
+        if folder is None:
+            return RawTemplate(unposed(vertices, rotation, translation), faces, str(mesh), str(mesh))
+        file = template_file(base, folder, obj_id)
+        own = RawTemplate(*read_mesh(file), str(file), str(mesh))
+        check_gap(template_gap(own, rotation, translation, mesh), tolerance, mesh, own, file)
+        return own
+    raise SourceError(base / "Res" / "*" / obj_id, "object",
+                      f"a segment of object {obj_id} ({OBJECTS[obj_id]}) with a readable first-frame mesh "
+                      f"{FIRST_MESH} and result file (the release's object template)",
+                      f"none of {len(candidates)} segments with a first-frame mesh")
+
+
+def _relative(path: str, root: Path) -> str:
+    try:
+        return Path(path).relative_to(root).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def per_key(path: Path, data: Any) -> dict[str, Any]:

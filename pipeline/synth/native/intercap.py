@@ -1,9 +1,15 @@
-"""InterCap layout: ``Res/<sub>/<obj>/Seg_<k>/res.pkl`` and templates ``objs/<id>.ply``.
+"""InterCap layout: ``Res/<sub>/<obj>/Seg_<k>/res.pkl`` and ``Seg_<k>/Mesh/00000_second_obj.ply``.
 
 ``res.pkl`` is a plain pickle of a dict of arrays: SMPL-X with 10 betas, 12 PCA hand
 coefficients for a ``flat_hand_mean=False`` layer, in the camera-1 colour frame (OpenCV,
 y down); the object pose is ``ob_pose`` / ``ob_trans``, lists of T arrays (3,), applied
 as ``v @ R.T + t`` to the raw, uncentred template. 30 fps.
+
+As in the release there is no template folder: each segment carries its posed object
+mesh, which InterCap's fitting code (``prox_second/prox/fit_single_frame.py``) exports per
+frame as ``ob_v @ Rodrigues(ob_pose[i]).T + ob_trans[i]`` (trimesh, ``process=False``).
+The fixture writes the first frame's only (``%05d`` = 00000), the one InterAct's
+``process_intercap.py`` builds its templates from.
 """
 
 from __future__ import annotations
@@ -51,10 +57,12 @@ OBJECT_IDS = {
     "racket": "05",
     "toolbox": "06",
     "chair": "07",
-    "bottle": "08",
+    "fantabottle": "08",
     "cup": "09",
     "stool": "10",
 }
+# The posed object mesh of a segment's first frame.
+FIRST_MESH = "Mesh/00000_second_obj.ply"
 CAMERA_EYE = np.array([0.7, 1.25, 3.1])
 CAMERA_TARGET = np.array([0.0, 0.85, 0.0])
 
@@ -64,7 +72,9 @@ dict of float32 arrays (betas (T,10), global_orient, transl, jaw/leye/reye_pose 
 body_pose (T,63), left/right_hand_pose (T,12) PCA for smplx flat_hand_mean=False,
 expression (T,10), camera_rotation (T,3,3) identity and camera_translation (T,3) zero,
 ob_pose / ob_trans lists of T arrays (3,)). Everything is in the camera-1 colour frame
-(OpenCV, y down, z forward). Objects `objs/<id>.ply`, uncentred, posed `v @ R.T + t`.
+(OpenCV, y down, z forward). No template folder, as in the release: each segment has its
+first frame's posed object mesh `Seg_<k>/Mesh/00000_second_obj.ply` (the uncentred template
+posed `v @ R.T + t` by ob_pose[0] / ob_trans[0]); the other frames' meshes are left out.
 30 fps. Subject genders as InterCap's (subject 09 is not used: disputed).
 """
 
@@ -94,8 +104,6 @@ def write(
         check_clip(clip, SOURCE, "smplx", ("male", "female"), FPS)
         object_id(clip.object_name)
     subjects = assign_ids(clips, SUBJECT_POOLS)
-    for name in sorted({c.object_name for c in clips}):
-        export_mesh(shifted(objects[name], raw_offset(name)), out_root / "objs" / f"{object_id(name)}.ply")
 
     rotation, offset = camera()
     written, taken = [], set()
@@ -105,12 +113,13 @@ def write(
         named = re.fullmatch(rf"{sub}/{obj}/Seg_\d+", clip.name)
         native = unique_name(clip.name if named else None, lambda k, sub=sub, obj=obj: f"{sub}/{obj}/Seg_{k}", taken)
         rel = Path("Res") / native / "res.pkl"
-        notes = _write_result(clip, rotation, offset, body_models_root, out_root / rel)
+        raw = shifted(objects[clip.object_name], raw_offset(clip.object_name))
+        notes = _write_result(clip, rotation, offset, body_models_root, out_root / rel, raw)
         written.append(
             WrittenClip(
                 clip=clip.name,
                 native_name=native,
-                files=(str(rel),),
+                files=(str(rel), str(Path("Res") / native / FIRST_MESH)),
                 frames=tuple(range(clip.n_frames)),
                 world_to_native=frame_map(rotation, offset),
                 notes=notes,
@@ -119,7 +128,7 @@ def write(
     return written
 
 
-def _write_result(clip, rotation, offset, root, path: Path) -> dict[str, float]:
+def _write_result(clip, rotation, offset, root, path: Path, raw: trimesh.Trimesh) -> dict[str, float]:
     t = clip.n_frames
     betas = stored_betas(clip, SOURCE, N_BETAS)
     model = bm.body_model(root, "smplx", clip.gender, N_BETAS)
@@ -156,4 +165,7 @@ def _write_result(clip, rotation, offset, root, path: Path) -> dict[str, float]:
         "ob_trans": [ob_trans[i] for i in range(t)],
     }
     save_pickle(path, result)
+    # the first frame's posed mesh, written as InterCap's fitting writes every frame's
+    posed = np.asarray(raw.vertices) @ rotation_matrices(ob_pose[0].astype(np.float64)).T + ob_trans[0]
+    export_mesh(trimesh.Trimesh(posed, raw.faces, process=False), path.parent / FIRST_MESH)
     return {"left_hand_pca_residual": lres, "right_hand_pca_residual": rres}

@@ -56,7 +56,10 @@ def test_layout_keys_and_shapes(written):
     root, clips, _ = written
     entries = manifest(root)["clips"]
     assert sorted(e["native_name"] for e in entries) == ["01/07/Seg_0", "03/01/Seg_0", "03/01/Seg_1"]
-    assert (root / "objs/01.ply").is_file() and (root / "objs/07.ply").is_file()
+    # as in the release: no template folder, one posed first-frame object mesh per segment
+    assert not (root / "objs").exists()
+    assert sorted(p.relative_to(root).as_posix() for p in root.rglob("*.ply")) == [
+        f"Res/{n}/Mesh/00000_second_obj.ply" for n in ("01/07/Seg_0", "03/01/Seg_0", "03/01/Seg_1")]
     for entry in entries:
         res = _result(root / entry["files"][0])
         t = clips[entry["clip"]].n_frames
@@ -68,16 +71,19 @@ def test_layout_keys_and_shapes(written):
 
 def _read(body_models_root):
     """InterCap's way: SMPL-X, 10 betas, 12 PCA hand coefficients with flat_hand_mean=False;
-    the object as ``v @ R.T + t`` on the raw template."""
+    the object as ``v @ R.T + t`` on the raw template, which InterAct's process_intercap.py
+    takes from the segment's first-frame mesh: ``(v_0 - ob_trans[0]) @ R(-ob_pose[0]).T``."""
 
     def read(root, entry):
-        sub, obj_id, _ = entry["native_name"].split("/")
-        res = restricted_load((root / "Res" / entry["native_name"] / "res.pkl").read_bytes())
+        sub, _, _ = entry["native_name"].split("/")
+        segment = root / "Res" / entry["native_name"]
+        res = restricted_load((segment / "res.pkl").read_bytes())
         model = layer(body_models_root, "smplx", "male" if sub in MALE else "female", num_betas=10,
                       use_pca=True, num_pca_comps=12, flat_hand_mean=False)
         body = forward(model, **{k: res[k] for k in ARRAY_WIDTHS})
         assert body[..., 2].min() > 0
-        template = load_mesh(root / "objs" / f"{obj_id}.ply").vertices
+        first = load_mesh(segment / "Mesh" / "00000_second_obj.ply").vertices
+        template = (first - res["ob_trans"][0]) @ Rotation.from_rotvec(-res["ob_pose"][0]).as_matrix().T
         rot = Rotation.from_rotvec(np.stack(res["ob_pose"])).as_matrix()
         return body, np.einsum("nj,tij->tni", template, rot) + np.stack(res["ob_trans"])[:, None]
 
