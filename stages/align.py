@@ -27,9 +27,19 @@ from pipeline.exec.stage_loop import (
 from pipeline.features.clip import body_shape, clip_layer
 from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
 from pipeline.motion.clips import annotated_cuts, even_cuts
-from pipeline.store import StageReader
+from pipeline.store import StageReader, StageRefused
 from pipeline.text.annotations import read_path
-from stages.common import PARAMS_OPTION, console, executor_from, fail, params_or_exit, stage_dir
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    check_output,
+    console,
+    executor_from,
+    fail,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+)
 
 _layer = lru_cache(maxsize=8)(clip_layer)
 
@@ -144,6 +154,7 @@ def align(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/resample/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/align/<source>)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Rotate to y-up, level camera frames by one ground plane per camera set-up, put the
@@ -151,6 +162,8 @@ def align(
     params = params_or_exit(params_path)
     cfg = params.align
     in_dir = Path(in_dir or stage_dir(params, "resample", source))
+    out = Path(out_dir or stage_dir(params, "align", source))
+    check_output(out, "align", source, inputs=[in_dir], force=force)  # before the ground-plane pass
     config = dict(
         body_models_root=str(params.body_models.root),
         level_ground=source in cfg.tilt_correction, ground_frames=cfg.ground_frames,
@@ -160,7 +173,7 @@ def align(
         min_clip_frames=cfg.min_clip_frames, ground={}, segments={}, annotation_issues={},
     )
     try:
-        reader = StageReader(in_dir)
+        reader = StageReader(in_dir, source=source)
         if config["level_ground"]:
             config["ground"] = setup_planes(reader, in_dir, params, config)
         annotations = params.sources[source].annotations if source in params.sources else None
@@ -169,11 +182,11 @@ def align(
             console.print(f"align {source}: {files} annotation files name a sequence; "
                           f"{sum(map(len, config['segments'].values()))} segments, "
                           f"{sum(map(len, config['annotation_issues'].values()))} lines skipped", highlight=False)
-        run_sequence_stage(
-            stage="align", source=source, in_dir=in_dir,
-            out_dir=out_dir or stage_dir(params, "align", source),
+        writer = run_sequence_stage(
+            stage="align", source=source, in_dir=in_dir, out_dir=out,
             worker=align_worker, executor=executor_from(params), config=config,
-            on_error=params.on_error,
+            on_error=params.on_error, force=force,
         )
-    except (StageFailed, FileNotFoundError, ValueError) as err:
+    except (StageFailed, StageRefused, FileNotFoundError, ValueError) as err:
         fail(str(err))
+    print_counts(writer)

@@ -23,7 +23,7 @@ from pipeline.exec.stage_loop import (
     load_sequence,
     run_sequence_stage,
 )
-from pipeline.store import StageReader
+from pipeline.store import StageReader, StageRefused
 from pipeline.store.tables import REJECT_SCHEMA, read_table
 from pipeline.text.annotations import AnnotationIssue
 from pipeline.text.attach import (
@@ -37,7 +37,17 @@ from pipeline.text.attach import (
 from pipeline.text.backends import make_annotator
 from pipeline.text.chat import EndpointError
 from pipeline.text.clip_columns import annotate_clips, clip_columns, summary, text_rows, text_table
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir, write_metrics
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    check_output,
+    console,
+    fail,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+    write_metrics,
+)
 
 TEXTS = "texts.parquet"
 TEXT_REJECTS = "text_rejects.parquet"
@@ -51,24 +61,27 @@ def add_columns_worker(task: SequenceTask) -> SequenceResult:
 
 
 def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, columns: dict[str, dict],
-                      progress: bool, tables: dict[str, pa.Table] | None = None):
+                      progress: bool, tables: dict[str, pa.Table] | None = None, force: bool = False):
     """Write ``out_dir`` = ``in_dir`` with per-clip index columns added (and ``tables``
     beside the shards, in the same atomic commit). Serial on purpose: the frames are copied
     unchanged, so workers would only add pickling of ``columns``."""
     return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
                               worker=add_columns_worker, executor=make_executor("serial", 1, progress),
-                              config=columns, on_error="fail", tables=tables)
+                              config=columns, on_error="fail", tables=tables, force=force)
 
 
-def open_input(params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None
-               ) -> tuple[StageReader, Path, Path]:
-    """(reader of the input, input folder, output folder): --in / --out or data/<previous|stage>/<source>."""
+def open_input(params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None,
+               force: bool = False) -> tuple[StageReader, Path, Path]:
+    """(reader of the input, input folder, output folder): --in / --out or data/<previous|stage>/<source>;
+    stops the stage before any work on an input of another source or an output it may not replace."""
     src = Path(in_dir or stage_dir(params, previous, source))
     out = Path(out_dir or stage_dir(params, stage, source))
     try:
-        return StageReader(src), src, out
-    except FileNotFoundError as err:
+        reader = StageReader(src, source=source)
+    except (FileNotFoundError, StageRefused) as err:
         fail(str(err))
+    check_output(out, stage, source, inputs=[src], force=force)
+    return reader, src, out
 
 
 def _report_issues(issues: list[AnnotationIssue]) -> None:
@@ -82,6 +95,7 @@ def annotate(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/filter/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/annotate/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/annotate/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
@@ -89,7 +103,7 @@ def annotate(
     take their parent's), rephrased + simplified forms and one action label per clip."""
     params = params_or_exit(params_path)
     cfg = params.annotate
-    reader, src, out = open_input(params, "annotate", "filter", source, in_dir, out_dir)
+    reader, src, out = open_input(params, "annotate", "filter", source, in_dir, out_dir, force)
     rows = reader.index.to_pylist()
     source_params = params.sources.get(source)
 
@@ -142,8 +156,8 @@ def annotate(
                   "field": "text"} for i in issues]
     tables = {TEXTS: text_table(per_text), TEXT_REJECTS: pa.Table.from_pylist(bad_lines, schema=REJECT_SCHEMA)}
     try:
-        writer = copy_with_columns("annotate", source, src, out, columns, params.executor.progress, tables)
-    except StageFailed as err:
+        writer = copy_with_columns("annotate", source, src, out, columns, params.executor.progress, tables, force)
+    except (StageFailed, StageRefused) as err:
         fail(str(err))
 
     figures = summary(columns, per_text, cfg.labels)
@@ -156,6 +170,6 @@ def annotate(
                   "agree": sum(columns[sid]["action"] == a for sid, a in truth_actions.items()),
                   "clips": len(truth_actions)}}
     write_metrics(metrics or Path("metrics") / "annotate" / f"{source}.json", report)
-    console.print(f"annotate {source}: {figures['clips_with_text']}/{figures['clips']} clips with text, "
-                  f"{figures['texts']} texts, {figures['clips_without_text']} clips without text, "
-                  f"{len(issues)} annotation lines skipped -> {out}", highlight=False)
+    print_counts(writer, detail=f"{figures['clips_with_text']}/{figures['clips']} clips with text, "
+                                f"{figures['texts']} texts, {figures['clips_without_text']} clips without text, "
+                                f"{len(issues)} annotation lines skipped")

@@ -13,7 +13,14 @@ import typer
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import AugmentParams, augment_clip
 from pipeline.quality.posed import POSE_KEYS
-from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir, write_metrics
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+    write_metrics,
+)
 from stages.markers import clip_derived
 from stages.optim_common import figure_columns, load_clip, run_clip_stage
 
@@ -55,6 +62,7 @@ def augment(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/correct/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/augment/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/augment/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
@@ -70,7 +78,7 @@ def augment(
     out = out_dir or stage_dir(params, "augment", source)
     writer, index = run_clip_stage(params, "augment", source, in_dir or stage_dir(params, "correct", source), out,
                                    augment_worker, {"augment": params.augment.model_dump(mode="json"),
-                                                    "seed": params.seed})
+                                                    "seed": params.seed}, force)
     augmented = [r for r in index if r.get("origin") == "augmented"]
     status = Counter(r["augment_status"] for r in augmented)
     report = {"source": source, "synthetic": params.synthetic, "captured": len(index) - len(augmented),
@@ -84,6 +92,5 @@ def augment(
               if r.get("augment_contact_distance_change_max_m") is not None]
     report["worst_contact_distance_change_m"] = float(np.max(values)) if values else None
     write_metrics(metrics or Path("metrics") / "augment" / f"{source}.json", report)
-    console.print(f"augment {source}: {report['captured']} captured + {len(augmented)} augmented "
-                  f"({status.get('diverged', 0)} diverged, {status.get('no_contact', 0)} without contact), "
-                  f"{writer.n_rejected} rejected -> {out}")
+    print_counts(writer, detail=f"{report['captured']} captured + {len(augmented)} augmented, "
+                                f"{status.get('diverged', 0)} diverged, {status.get('no_contact', 0)} without contact")

@@ -9,7 +9,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from pipeline.body.models import BodyModelError
 from pipeline.render.card import CardConfig, write_card
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from pipeline.store import StageRefused
+from stages.common import FORCE_OPTION, PARAMS_OPTION, console, fail, params_or_exit, stage_dir
 
 
 def card(
@@ -19,6 +20,7 @@ def card(
     out_dir: Path | None = typer.Option(None, "--out", help="Card folder (default: data/card)."),
     samples: int = typer.Option(8, min=0, help="Sample clips in the thumbnail strip."),
     thumb_size: int = typer.Option(160, min=32, max=1024, help="Pixels per thumbnail frame (square)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Write the data card: Table 1 per source and release, action and clip-length
@@ -38,8 +40,9 @@ def card(
         try:
             result = write_card(release, quality, out, params.body_models.root,
                                 CardConfig(seed=params.seed, samples=samples, thumb_size=thumb_size),
-                                progress=lambda seq_id: bar.update(task, advance=1, description=f"card: {seq_id}"))
-        except (BodyModelError, ValueError, KeyError) as err:
+                                progress=lambda seq_id: bar.update(task, advance=1, description=f"card: {seq_id}"),
+                                force=force)
+        except (BodyModelError, StageRefused, ValueError, KeyError) as err:
             fail(str(err))
     totals = {r["dataset"]: r for r in result["table"] if r["kind"] == "release"}
     console.print(f"card: {totals['InterAct']['clips']} InterAct / {totals['InterAct-X']['clips']} InterAct-X "

@@ -12,7 +12,14 @@ from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import CorrectParams, correct_clip
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.quality.summary import dataset_figures
-from stages.common import PARAMS_OPTION, console, params_or_exit, stage_dir, write_metrics
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+    write_metrics,
+)
 from stages.markers import clip_derived
 from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_stage
 
@@ -36,6 +43,7 @@ def correct(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/markers/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/correct/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/correct/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
@@ -50,7 +58,7 @@ def correct(
     params = params_or_exit(params_path)
     out = out_dir or stage_dir(params, "correct", source)
     writer, index = run_clip_stage(params, "correct", source, in_dir or stage_dir(params, "markers", source), out,
-                                   correct_worker, {"correct": params.correct.model_dump(mode="json")})
+                                   correct_worker, {"correct": params.correct.model_dump(mode="json")}, force)
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]
     report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,
@@ -58,5 +66,5 @@ def correct(
               "before": dataset_figures([prefixed(r, "before_") for r in index], frames),
               "after": dataset_figures([prefixed(r, "after_") for r in index], frames)}
     write_metrics(metrics or Path("metrics") / "correct" / f"{source}.json", report)
-    console.print(f"correct {source}: {status.get('corrected', 0)} corrected, {status.get('no_contact', 0)} without "
-                  f"contact, {status.get('diverged', 0)} diverged, {writer.n_rejected} rejected -> {out}")
+    print_counts(writer, detail=f"{status.get('corrected', 0)} corrected, {status.get('no_contact', 0)} without "
+                                f"contact, {status.get('diverged', 0)} diverged")

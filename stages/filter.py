@@ -17,13 +17,15 @@ from pipeline.exec.stage_loop import (
 )
 from pipeline.optim import FilterParams, filter_clip
 from pipeline.quality.summary import dataset_figures
-from pipeline.store import StageReader
+from pipeline.store import StageReader, StageRefused
 from stages.common import (
+    FORCE_OPTION,
     PARAMS_OPTION,
-    console,
+    check_output,
     executor_from,
     fail,
     params_or_exit,
+    print_counts,
     stage_dir,
     write_metrics,
 )
@@ -81,6 +83,7 @@ def filter_stage(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/augment/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/filter/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/filter/<source>.json)."),
     quality: Path | None = typer.Option(None, help="Table-2 metrics file (default: metrics/quality/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
@@ -95,16 +98,18 @@ def filter_stage(
     params = params_or_exit(params_path)
     src = in_dir or stage_dir(params, "augment", source)
     try:
-        source_reader = StageReader(src)
-    except FileNotFoundError as err:
+        source_reader = StageReader(src, source=source)
+    except (FileNotFoundError, StageRefused) as err:
         fail(str(err))
     rows = source_reader.index.to_pylist()
     out = out_dir or stage_dir(params, "filter", source)
+    check_output(out, "filter", source, inputs=[src], force=force)  # before judging captured clips
     try:
         writer = run_sequence_stage(stage="filter", source=source, in_dir=src, out_dir=out, worker=filter_worker,
                                     executor=executor_from(params), config=params.filter.model_dump(mode="json"),
-                                    on_error=params.on_error, skip=dropped_with_parents(source_reader, params.filter))
-    except StageFailed as err:
+                                    on_error=params.on_error, skip=dropped_with_parents(source_reader, params.filter),
+                                    force=force)
+    except (StageFailed, StageRefused) as err:
         fail(str(err))
     reader = StageReader(out)
     kept = reader.index.to_pylist()
@@ -118,5 +123,4 @@ def filter_stage(
     write_metrics(metrics or Path("metrics") / "filter" / f"{source}.json", report)
     table = {"source": source, "synthetic": params.synthetic, **quality_table(rows, kept)}
     write_metrics(quality or Path("metrics") / "quality" / f"{source}.json", table)
-    console.print(f"filter {source}: {len(kept)} kept, {writer.n_rejected} rejected "
-                  f"({dropped.get('augmented', 0)} augmented) -> {out}")
+    print_counts(writer, detail=f"{dropped.get('augmented', 0)} augmented clips rejected")

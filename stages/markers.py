@@ -27,13 +27,16 @@ from pipeline.features.clip import body_shape, clip_layer, derived_arrays
 from pipeline.features.interaction import FeatureConfig
 from pipeline.geometry.bps import bps_basis, load_bps_basis
 from pipeline.objects.assets import AssetConfig, object_assets
-from pipeline.store import StageReader
+from pipeline.store import StageReader, StageRefused
 from stages.common import (
+    FORCE_OPTION,
     PARAMS_OPTION,
+    check_output,
     console,
     executor_from,
     fail,
     params_or_exit,
+    print_counts,
     stage_dir,
     write_metrics,
 )
@@ -94,6 +97,7 @@ def markers(
     source: str | None = typer.Option(None, "--source", "-s", help="Which source (runs the stage)."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/align/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/markers/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/markers/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
@@ -106,9 +110,11 @@ def markers(
     m = params.markers
     src = in_dir or stage_dir(params, "align", source)
     try:
-        reader = StageReader(src)
-    except FileNotFoundError as err:
+        reader = StageReader(src, source=source)
+    except (FileNotFoundError, StageRefused) as err:
         fail(str(err))
+    out = out_dir or stage_dir(params, "markers", source)
+    check_output(out, "markers", source, inputs=[src], force=force)  # before the object assets
     basis = _basis(params)
     acfg = AssetConfig(n_points=m.object_points, seed=params.seed, sdf_spacing=m.sdf_spacing,
                        sdf_padding=m.sdf_padding)
@@ -133,21 +139,21 @@ def markers(
             body_layer(params.body_models.root, family, gender)
         except BodyModelError as err:
             fail(str(err))
-    out = out_dir or stage_dir(params, "markers", source)
     try:
         writer = run_sequence_stage(
             stage="markers", source=source, in_dir=src, out_dir=out, worker=markers_worker,
             executor=executor_from(params), config=config, on_error=params.on_error, objects=objects,
+            force=force,
             skip={sid: f"object {obj!r} rejected: {bad_objects[obj]}"
                   for sid, obj in zip(reader.seq_ids, reader.index.column("object").to_pylist(), strict=True)
                   if obj in bad_objects},
         )
-    except (StageFailed, BodyModelError) as err:
+    except (StageFailed, StageRefused, BodyModelError) as err:
         fail(str(err))
     report = {"source": source, "clips": writer.n_sequences, "rejected": writer.n_rejected,
               "synthetic": params.synthetic, **_correspondence_metric(params)}
     write_metrics(metrics or Path("metrics") / "markers" / f"{source}.json", report)
-    console.print(f"markers {source}: {writer.n_sequences} clips, {writer.n_rejected} rejected -> {out}")
+    print_counts(writer)
 
 
 def derived_config(params, reader: StageReader, objects: dict[str, dict]) -> dict:

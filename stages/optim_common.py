@@ -18,8 +18,8 @@ from pipeline.exec.stage_loop import (
     run_sequence_stage,
 )
 from pipeline.features.clip import body_shape, clip_layer
-from pipeline.store import StageReader, StageWriter
-from stages.common import console, executor_from, fail
+from pipeline.store import StageReader, StageRefused, StageWriter
+from stages.common import check_output, console, executor_from, fail
 from stages.markers import derived_config
 
 OBJECT_ASSETS = ("sdf_values", "sdf_origin", "sdf_spacing", "sample_points")
@@ -64,17 +64,19 @@ def load_clip(task: SequenceTask) -> tuple[dict, dict, dict, object, np.ndarray,
     return row, frames, statics, layer, np.asarray(statics["betas"][:num_betas]), assets
 
 
-def run_clip_stage(params, stage: str, source: str, in_dir: Path, out_dir: Path, worker, config: dict
-                   ) -> tuple[StageWriter, list[dict]]:
+def run_clip_stage(params, stage: str, source: str, in_dir: Path, out_dir: Path, worker, config: dict,
+                   force: bool = False) -> tuple[StageWriter, list[dict]]:
     """Run ``worker`` (which calls `load_clip`) over ``in_dir`` into ``out_dir``; ``config``
-    is passed on with the markers stage's settings added. Returns the writer and the rows written."""
+    is passed on with the markers stage's settings added; ``force`` lets it replace another
+    stage's output folder. Returns the writer and the rows written."""
+    check_output(out_dir, stage, source, inputs=[in_dir], force=force)
     _, derived = open_input(params, stage, in_dir)
     note_device(stage, getattr(params, stage).device)
     try:
         writer = run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir, worker=worker,
                                     executor=executor_from(params), config={"derived": derived, **config},
-                                    on_error=params.on_error)
-    except StageFailed as err:
+                                    on_error=params.on_error, force=force)
+    except (StageFailed, StageRefused) as err:
         fail(str(err))
     return writer, StageReader(out_dir).index.to_pylist()
 

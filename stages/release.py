@@ -17,7 +17,16 @@ from pipeline.release.build import (
     build_releases,
 )
 from pipeline.release.inputs import load_quality
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir, write_metrics
+from pipeline.store import StageRefused
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    fail,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+    write_metrics,
+)
 
 
 def _params_hash(params) -> str:
@@ -31,6 +40,7 @@ def release(
     in_dir: Path | None = typer.Option(None, "--in", help="Folder holding <source>/ split outputs (default: data/split)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Release folder (default: data/release); gets InterAct/ and InterAct-X/."),
     metrics: Path = typer.Option(Path("metrics/release.json"), help="Headline counts of both releases (JSON)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Merge every enabled source's split shards into the InterAct and InterAct-X releases.
@@ -48,8 +58,8 @@ def release(
                            synthetic=params.synthetic, params_hash=_params_hash(params), quality=quality,
                            notes=tuple(notes), on_error=params.on_error, progress=params.executor.progress)
     try:
-        manifests = build_releases({s: src / s for s in params.sources}, out, config)
-    except ReleaseFailed as err:
+        manifests = build_releases({s: src / s for s in params.sources}, out, config, force=force)
+    except (ReleaseFailed, StageRefused) as err:
         fail(str(err))
     report = {"synthetic": params.synthetic, "dataset_version": r.version}
     for name in (INTERACT, INTERACT_X):
@@ -58,6 +68,6 @@ def release(
         report[name] = {"clips": t.clips, "captured": t.captured, "augmented": t.augmented, "frames": t.frames,
                         "hours": round(t.hours, 6), "texts": t.texts, "objects": t.objects,
                         "subjects": t.subjects, "rejected": m.n_rejected}
-        console.print(f"{name}: {t.clips} clips ({t.augmented} augmented), {t.hours:.3f} h, {t.texts} texts, "
-                      f"{t.objects} objects, {m.n_rejected} rejected -> {out / name}", highlight=False)
+        print_counts(m, out / name, detail=f"{t.clips} clips ({t.augmented} augmented), {t.hours:.3f} h, "
+                                           f"{t.texts} texts, {t.objects} objects")
     write_metrics(metrics, report)

@@ -15,8 +15,17 @@ from pipeline.exec.stage_loop import (
     run_sequence_stage,
 )
 from pipeline.motion.resample import resample_frames, split_at_gaps
+from pipeline.store import StageRefused
 from schemas.params import ResampleParams
-from stages.common import PARAMS_OPTION, executor_from, fail, params_or_exit, stage_dir
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    executor_from,
+    fail,
+    params_or_exit,
+    print_counts,
+    stage_dir,
+)
 
 
 def resample_worker(task: SequenceTask) -> SequenceResult:
@@ -46,17 +55,19 @@ def resample(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/ingest/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/resample/<source>)."),
+    force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Resample every sequence to resample.fps (slerp for rotations, linear for translations)."""
     params = params_or_exit(params_path)
     try:
-        run_sequence_stage(
+        writer = run_sequence_stage(
             stage="resample", source=source,
             in_dir=in_dir or stage_dir(params, "ingest", source),
             out_dir=out_dir or stage_dir(params, "resample", source),
             worker=resample_worker, executor=executor_from(params), config=params.resample,
-            on_error=params.on_error,
+            on_error=params.on_error, force=force,
         )
-    except (StageFailed, FileNotFoundError) as err:
+    except (StageFailed, StageRefused, FileNotFoundError) as err:
         fail(str(err))
+    print_counts(writer)

@@ -23,7 +23,15 @@ from pipeline.split.assign import (
     unmatched_official,
 )
 from stages.annotate import copy_with_columns, open_input
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, write_metrics
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    console,
+    fail,
+    params_or_exit,
+    print_counts,
+    write_metrics,
+)
 
 MAX_LISTED = 50  # unmatched official names listed in the metrics (all are counted)
 
@@ -32,13 +40,14 @@ def split(
     source: str = typer.Option(..., "--source", "-s", help="Which source."),
     in_dir: Path | None = typer.Option(None, "--in", help="Input (default: data/annotate/<source>)."),
     out_dir: Path | None = typer.Option(None, "--out", help="Output (default: data/split/<source>)."),
+    force: bool = FORCE_OPTION,
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/split/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Assign every clip to train / val / test per task (t2i, a2i, o2h, h2o, p2f)."""
     params = params_or_exit(params_path)
     cfg = params.split
-    reader, src, out = open_input(params, "split", "annotate", source, in_dir, out_dir)
+    reader, src, out = open_input(params, "split", "annotate", source, in_dir, out_dir, force)
     try:
         clips = as_clips(reader.index.select([c for c in ("seq_id", "source", "object", "parent_id")
                                               if c in reader.index.column_names]))
@@ -63,7 +72,7 @@ def split(
                       f"match a clip of {source}; {len(official_missing)} do not", highlight=False)
 
     try:
-        writer = copy_with_columns("split", source, src, out, columns, params.executor.progress)
+        writer = copy_with_columns("split", source, src, out, columns, params.executor.progress, force=force)
     except Exception as err:  # StageFailed / ContractError: name the stage and stop
         fail(str(err))
     counts = {task: {s: sum(c[f"split_{task}"] == s for c in columns.values()) for s in SPLITS} for task in TASKS}
@@ -82,4 +91,4 @@ def split(
     }
     write_metrics(metrics or Path("metrics") / "split" / f"{source}.json", report)
     summary = ", ".join(f"{t} {counts[t]['train']}/{counts[t]['val']}/{counts[t]['test']}" for t in TASKS)
-    console.print(f"split {source}: {len(columns)} clips, train/val/test {summary} -> {out}", highlight=False)
+    print_counts(writer, detail=f"train/val/test {summary}")

@@ -4,6 +4,11 @@ worker, write what comes back (or reject it) in input order.
 A worker gets a picklable `SequenceTask` and returns a `SequenceResult`: zero or more
 output sequences (a sequence may be split into clips) and rejects for parts it dropped.
 The stage process alone writes the output (one writer per shard).
+
+Refused before any work: an input written for another source, an output folder the stage
+may not replace (`pipeline.store.output`). A damaged input shard stops the stage whatever
+``on_error`` says (it is not a bad item: rebuild the shard); a stage whose every input
+item is rejected commits nothing (`NothingWritten`).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import pyarrow as pa
 
 from pipeline.exec.executors import Executor
 from pipeline.store import StageReader, StageWriter
+from pipeline.store.errors import NothingWritten, StageRefused
 
 FRAME_COLUMNS = ("frame_start", "frame_stop")
 
@@ -73,15 +79,20 @@ def run_sequence_stage(
     objects: dict[str, dict[str, np.ndarray]] | None = None,
     skip: dict[str, str] | None = None,
     tables: dict[str, pa.Table] | None = None,
+    force: bool = False,
 ) -> StageWriter:
     """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
 
     Objects and non-sequence statics (e.g. v_template/<subject>) are carried over unless
     ``objects`` replaces them. Sequences in ``skip`` (seq_id -> reason) are rejected without
-    running; ``tables`` (file name -> Parquet table) are written beside the shards. Returns the (closed) writer, whose counts reconcile:
-    every input sequence is in the output (possibly as several clips) or in rejects.
+    running; ``tables`` (file name -> Parquet table) are written beside the shards; ``force``
+    lets the stage replace another stage's output folder. Returns the (closed) writer, whose
+    counts reconcile: every input sequence is in the output (possibly as several clips) or in
+    rejects.
     """
-    reader = StageReader(in_dir)
+    reader = StageReader(in_dir, source=source)
+    if not reader.seq_ids:
+        raise NothingWritten(stage, source, str(out_dir), 0, {})
     skip = skip or {}
     tasks = [SequenceTask(str(Path(in_dir).resolve()), sid, config) for sid in reader.seq_ids
              if sid not in skip]
@@ -90,13 +101,15 @@ def run_sequence_stage(
     per_seq = set(dict(statics.arrays())) if statics.attrs.get("seq_ids") else set()
     shared = {f"{g}/{k}": np.asarray(a[...]) for g, sub in statics.groups() for k, a in sub.arrays()}
     shared.update({k: np.asarray(a[...]) for k, a in statics.arrays() if k not in per_seq})
-    with StageWriter(out_dir, stage, source, synthetic=reader.synthetic) as writer:
+    with StageWriter(out_dir, stage, source, synthetic=reader.synthetic, inputs=[in_dir], force=force) as writer:
         writer.n_input = len(tasks) + len(skip)
         for sid, reason in sorted(skip.items()):
             writer.reject(sid, reason)
         for outcome in executor.map(worker, tasks, f"{stage} {source}"):
             sid = outcome.item.seq_id
             if not outcome.ok:
+                if isinstance(outcome.error, StageRefused):  # e.g. a damaged input shard
+                    raise outcome.error
                 if on_error == "fail":
                     raise StageFailed(f"{stage} {source}: {sid}: {outcome.error}\n{outcome.traceback}")
                 writer.reject(sid, f"{type(outcome.error).__name__}: {outcome.error}")

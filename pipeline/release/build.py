@@ -28,6 +28,7 @@ from pipeline.release.moments import RunningMoments, moments
 from pipeline.split.assign import TASKS
 from pipeline.store import StageWriter
 from pipeline.store.atomic import atomic_dir
+from pipeline.store.output import check_output_dir
 from pipeline.store.stage import FRAMES, MANIFEST, SEQUENCES
 from pipeline.store.tables import read_table, write_table
 from schemas.release import (
@@ -98,8 +99,11 @@ class _Release:
 
 
 def build_releases(inputs: dict[str, str | os.PathLike], out_dir: str | os.PathLike,
-                   config: ReleaseConfig) -> dict[str, ReleaseManifest]:
-    """Write ``out_dir``/InterAct and ``out_dir``/InterAct-X from source -> split folder."""
+                   config: ReleaseConfig, force: bool = False) -> dict[str, ReleaseManifest]:
+    """Write ``out_dir``/InterAct and ``out_dir``/InterAct-X from source -> split folder.
+
+    ``out_dir`` is checked first (`check_output_dir`; ``force`` replaces another stage's output)."""
+    check_output_dir(out_dir, "release", inputs=inputs.values(), force=force)
     sources = [open_source(name, inputs[name]) for name in sorted(inputs)]
     good = [s for s in sources if s.ok]
     arrays = reference_layout({s.name: (s.arrays, len(s.rows)) for s in good})
@@ -118,7 +122,7 @@ def build_releases(inputs: dict[str, str | os.PathLike], out_dir: str | os.PathL
               if not any(fnmatch.fnmatchcase(a, p) for a in arrays)]
 
     out_dir = Path(out_dir)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, stage="release", inputs=inputs.values(), force=force) as tmp:
         with (StageWriter(tmp / INTERACT, "release", INTERACT, synthetic=config.synthetic) as w_cap,
               StageWriter(tmp / INTERACT_X, "release", INTERACT_X, synthetic=config.synthetic) as w_all):
             cap, allx = _Release(INTERACT, w_cap, norm), _Release(INTERACT_X, w_all, norm)

@@ -35,6 +35,7 @@ from pipeline.render.figures import (
 from pipeline.render.scene import clip_geometry
 from pipeline.store import StageReader
 from pipeline.store.atomic import atomic_dir
+from pipeline.store.output import check_output_dir
 
 RELEASES = ("InterAct", "InterAct-X")
 COLUMNS = ("clips", "hours", "texts", "hand_motion", "objects")
@@ -96,8 +97,11 @@ def sample_ids(rows: list[dict], seed: int, n: int) -> list[str]:
 
 def write_card(release_dir: str | os.PathLike, quality_dir: str | os.PathLike, out_dir: str | os.PathLike,
                body_models_root: str | os.PathLike, config: CardConfig = CardConfig(),
-               progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Build the card in ``out_dir`` (atomically: all of it or nothing); returns card.json's content."""
+               progress: Callable[[str], None] | None = None, force: bool = False) -> dict[str, Any]:
+    """Build the card in ``out_dir`` (atomically: all of it or nothing); returns card.json's content.
+
+    ``out_dir`` is checked first (`check_output_dir`; ``force`` replaces another stage's output)."""
+    check_output_dir(out_dir, "card", inputs=(release_dir, quality_dir), force=force)
     release_dir = Path(release_dir)
     readers = {name: StageReader(release_dir / name) for name in RELEASES}
     manifests = {name: _manifest(release_dir / name) for name in RELEASES}
@@ -112,7 +116,7 @@ def write_card(release_dir: str | os.PathLike, quality_dir: str | os.PathLike, o
         notes.append("some release index rows have no 'action' column; the action histogram leaves them out")
     samples = sample_ids(rows["InterAct-X"], config.seed, config.samples)
     by_id = {r["seq_id"]: r for r in rows["InterAct-X"]}
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, stage="card", inputs=(release_dir, quality_dir), force=force) as tmp:
         figures = {
             "actions": action_histogram(tmp / "actions.png", actions, synthetic).name,
             "lengths": length_histogram(tmp / "lengths.png", _durations(rows), synthetic).name,

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import os
+from collections import Counter
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +25,8 @@ from pipeline.store.arrays import (
     create_frame_array,
 )
 from pipeline.store.atomic import atomic_dir
+from pipeline.store.errors import InputSourceError, NothingWritten, ShardIntegrityError
+from pipeline.store.output import MANIFEST, check_output_dir
 from pipeline.store.tables import REJECT_SCHEMA, check_version, read_table, write_table
 from schemas.release import ReleaseManifest
 from schemas.shards import (
@@ -40,7 +44,6 @@ FRAMES = "frames.zarr"
 STATICS = "statics.zarr"
 OBJECTS = "objects.zarr"
 REJECTS = "rejects.parquet"
-MANIFEST = "manifest.json"
 
 BASE_SCHEMA = pa.schema(
     [
@@ -75,6 +78,11 @@ class StageWriter:
     Frame arrays are appended to Zarr as sequences arrive (buffered to whole shards, so
     memory stays at about one shard per array and the bytes do not depend on how the
     sequences were batched). Use as a context manager: an exception discards everything.
+
+    The output folder is checked when the writer is made, before any work
+    (`pipeline.store.output.check_output_dir`: ``inputs`` are the folders the stage reads,
+    ``force`` allows replacing another stage's output). A stage that was given items
+    (``n_input`` > 0) and rejected every one commits nothing and raises `NothingWritten`.
     """
 
     def __init__(
@@ -86,11 +94,15 @@ class StageWriter:
         synthetic: bool,
         chunk_frames: int = CHUNK_FRAMES,
         shard_frames: int = SHARD_FRAMES,
+        inputs: Iterable[str | os.PathLike] = (),
+        force: bool = False,
     ):
         self.out_dir = Path(out_dir)
         self.stage, self.source, self.synthetic = stage, source, synthetic
         self.chunk_frames, self.shard_frames = chunk_frames, shard_frames
-        self._ctx = atomic_dir(self.out_dir)
+        inputs = tuple(inputs)
+        check_output_dir(self.out_dir, stage, source, inputs=inputs, force=force)
+        self._ctx = atomic_dir(self.out_dir, stage=stage, source=source, inputs=inputs, force=force)
         self._tmp: Path | None = None
         self._rows: list[dict[str, Any]] = []
         self._seq_ids: set[str] = set()
@@ -114,7 +126,14 @@ class StageWriter:
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
-            self._finish()
+            try:
+                if self.n_input and not self._rows:
+                    raise NothingWritten(self.stage, self.source, str(self.out_dir), self.n_input,
+                                         dict(self.reasons()))
+                self._finish()
+            except BaseException as err:  # discard the temporary folder, then raise
+                self._ctx.__exit__(type(err), err, err.__traceback__)
+                raise
         return self._ctx.__exit__(exc_type, exc, tb)
 
     @property
@@ -124,6 +143,10 @@ class StageWriter:
     @property
     def n_rejected(self) -> int:
         return len(self._rejects)
+
+    def reasons(self) -> Counter:
+        """How often each reject reason was given."""
+        return Counter(r["reason"] for r in self._rejects)
 
     # -- adding data -------------------------------------------------------------------
     def add_table(self, filename: str, table: pa.Table) -> None:
@@ -271,12 +294,21 @@ def _rows_table(rows: list[dict[str, Any]]) -> pa.Table:
 
 
 class StageReader:
-    """Lazy view of one stage output: index in memory, frames read per window on demand."""
+    """Lazy view of one stage output: index in memory, frames read per window on demand.
 
-    def __init__(self, path: str | os.PathLike):
+    Opening checks the shards (`ShardIntegrityError`, naming shard, array and clip): every
+    ``seq_id`` unique, frame ranges disjoint and inside every frame array, every shard index
+    intact with all its chunks present; each chunk's checksum is checked when it is read.
+    With ``source``, an output whose manifest names another source is refused
+    (`InputSourceError`).
+    """
+
+    def __init__(self, path: str | os.PathLike, source: str | None = None):
         self.path = Path(path)
         if not self.path.is_dir():
             raise FileNotFoundError(f"{self.path}: no stage output here; run its stage first")
+        if source is not None:
+            self._check_source(source)
         self.index = read_table(self.path / SEQUENCES)
         frames = zarr.open_group(self.path / FRAMES, mode="r")
         check_version(frames.attrs.get(SCHEMA_KEY), self.path / FRAMES)
@@ -284,9 +316,40 @@ class StageReader:
         self._array_names = sorted(_array_paths(frames))
         self._readers: dict[str, WindowReader] = {}
         ids = self.index.column("seq_id").to_pylist()
-        self._row_of = {s: i for i, s in enumerate(ids)}
         self._start = self.index.column("frame_start").to_numpy()
         self._stop = self.index.column("frame_stop").to_numpy()
+        self._row_of = _unique_rows(ids, str(self.path))
+        self._ids = ids
+        self._by_start = np.argsort(self._start, kind="stable")
+        lengths = {n: _array_length(self.path / FRAMES / n) for n in self._array_names}
+        check_frame_ranges(ids, self._start, self._stop, self.index.column("n_frames").to_numpy(), lengths,
+                           str(self.path))
+        for name in self._array_names:
+            reader = WindowReader(self.path / FRAMES / name, self._clip_at)
+            try:
+                reader.check()
+            finally:
+                reader.close()
+
+    def _check_source(self, source: str) -> None:
+        path = self.path / MANIFEST
+        try:
+            found = json.loads(path.read_text()).get("source")
+        except (OSError, ValueError, AttributeError) as err:
+            raise InputSourceError(f"{path}: cannot read the input's manifest ({err}); expected the output "
+                                   f"of a stage for source {source!r}") from None
+        if found != source:
+            raise InputSourceError(f"{self.path}: its {MANIFEST} names source {found!r}, but the stage runs "
+                                   f"for source {source!r}; give the {source} folder as input (--in), or "
+                                   f"--source {found}")
+
+    def _clip_at(self, row: int) -> str | None:
+        """The seq_id whose frame range holds ``row`` (None between ranges)."""
+        k = int(np.searchsorted(self._start[self._by_start], row, side="right")) - 1
+        if k < 0:
+            return None
+        i = int(self._by_start[k])
+        return self._ids[i] if row < self._stop[i] else None
 
     @property
     def seq_ids(self) -> list[str]:
@@ -312,7 +375,10 @@ class StageReader:
         stop = hi - lo if stop is None else stop
         if not 0 <= start <= stop <= hi - lo:
             raise IndexError(f"{seq_id}: window [{start}, {stop}) outside its {hi - lo} frames")
-        return {n: self._reader(n).read(lo + start, lo + stop) for n in (names or self._array_names)}
+        try:
+            return {n: self._reader(n).read(lo + start, lo + stop) for n in (names or self._array_names)}
+        except ShardIntegrityError as err:
+            raise err.for_clip(seq_id) from None
 
     def statics(self) -> zarr.Group:
         group = zarr.open_group(self.path / STATICS, mode="r")
@@ -346,8 +412,54 @@ class StageReader:
         if name not in self._readers:
             if name not in self._array_names:
                 raise KeyError(f"{self.path / FRAMES}: no frame array {name!r}; has {self._array_names}")
-            self._readers[name] = WindowReader(self.path / FRAMES / name)
+            self._readers[name] = WindowReader(self.path / FRAMES / name, self._clip_at)
         return self._readers[name]
+
+
+def _unique_rows(ids: list[str], shard: str) -> dict[str, int]:
+    """seq_id -> row of sequences.parquet; a seq_id given twice is refused by name."""
+    row_of: dict[str, int] = {}
+    for i, seq_id in enumerate(ids):
+        if seq_id in row_of:
+            raise ShardIntegrityError(shard, SEQUENCES, seq_id, f"seq_id appears in rows {row_of[seq_id]} and {i}; "
+                                                                "every seq_id must be unique")
+        row_of[seq_id] = i
+    return row_of
+
+
+def check_frame_ranges(ids: list[str], start: np.ndarray, stop: np.ndarray, n_frames: np.ndarray,
+                       lengths: dict[str, int], shard: str) -> None:
+    """Refuse frame ranges [frame_start, frame_stop) of sequences.parquet (one per row, (S,)
+    each) that are not ranges, disagree with n_frames, run past a frame array (``lengths``:
+    array name -> rows) or overlap another row's range."""
+    start, stop, n_frames = (np.asarray(x, dtype=np.int64) for x in (start, stop, n_frames))
+
+    def first(bad: np.ndarray) -> int | None:
+        hits = np.flatnonzero(bad)
+        return int(hits[0]) if hits.size else None
+
+    if (i := first((start < 0) | (stop < start))) is not None:
+        raise ShardIntegrityError(shard, SEQUENCES, ids[i], f"frame range [{start[i]}, {stop[i]}) is not a range "
+                                                            "of rows (expected 0 <= frame_start <= frame_stop)")
+    if (i := first(stop - start != n_frames)) is not None:
+        raise ShardIntegrityError(shard, SEQUENCES, ids[i], f"frame range [{start[i]}, {stop[i]}) holds "
+                                                            f"{stop[i] - start[i]} rows, but n_frames is {n_frames[i]}")
+    for name, n in lengths.items():
+        if (i := first(stop > n)) is not None:
+            raise ShardIntegrityError(shard, f"{FRAMES}/{name}", ids[i],
+                                      f"frame range [{start[i]}, {stop[i]}) runs past the array's {n} rows")
+    order = np.argsort(start, kind="stable")
+    order = order[stop[order] > start[order]]  # empty ranges overlap nothing
+    if (k := first(start[order[1:]] < stop[order[:-1]])) is not None:
+        prev, cur = int(order[k]), int(order[k + 1])
+        raise ShardIntegrityError(
+            shard, f"{FRAMES} (every frame array)", ids[cur],
+            f"frame range [{start[cur]}, {stop[cur]}) overlaps clip {ids[prev]!r} "
+            f"[{start[prev]}, {stop[prev]}) in sequences.parquet")
+
+
+def _array_length(path: Path) -> int:
+    return int(json.loads((path / "zarr.json").read_text())["shape"][0])
 
 
 def _array_paths(group: zarr.Group, prefix: str = "") -> list[str]:

@@ -7,9 +7,9 @@ from pipeline.store.atomic import atomic_dir, clean_stale
 
 def test_error_inside_leaves_previous_output(tmp_path):
     target = tmp_path / "out"
-    with atomic_dir(target) as tmp:
+    with atomic_dir(target, stage="test") as tmp:
         (tmp / "a.txt").write_text("first")
-    with pytest.raises(RuntimeError), atomic_dir(target) as tmp:
+    with pytest.raises(RuntimeError), atomic_dir(target, stage="test") as tmp:
         (tmp / "a.txt").write_text("second")
         raise RuntimeError("stage failed")
     assert (target / "a.txt").read_text() == "first"
