@@ -52,7 +52,7 @@ align:
   min_clip_frames: 15
 
 markers:
-  sets: {smplh: synthetic_smplh, smplx: synthetic_smplx}   # real models: {smplh: smplh, smplx: smplx}
+  sets: {smplh: synthetic_smplh, smplx: synthetic_smplx}   # in body_models.root (synth-bodies); real models: {smplh: smplh, smplx: smplx}
   object_points: 340
   bps_basis: null         # e.g. ../shared/real/interact/bps_basis_set_1024_1.npy; null = seeded basis
   bps_points: 1024

@@ -41,7 +41,7 @@ def _best_rates(fns: dict[str, tuple], repeats: int) -> dict[str, float]:
 
 def _setup(root: Path, n: int, correctives: bool = False):
     layer = body_layer(root, "smplx", "neutral", num_betas=10)
-    skinner = SubsetSkinner(layer, load_marker_set("synthetic_smplx").ids)
+    skinner = SubsetSkinner(layer, load_marker_set("synthetic_smplx", root).ids)
     g = torch.Generator().manual_seed(0)
     if correctives:  # stand-in correctives of the real model's shape
         skinner.posedirs = torch.randn(skinner.posedirs.shape, generator=g) * 1e-3

@@ -51,7 +51,7 @@ app = typer.Typer(
 def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
              subject_key: str | None, in_dir: str) -> SubsetSkinner:
     layer = clip_layer(root, family, gender, num_betas, subject_key, in_dir)
-    return SubsetSkinner(layer, load_marker_set(marker_set).ids)
+    return SubsetSkinner(layer, load_marker_set(marker_set, root).ids)
 
 
 def clip_derived(frames: dict, row: dict, statics: dict, cfg: dict, in_dir: str) -> tuple[dict, dict]:
@@ -85,8 +85,8 @@ def _correspondence_metric(params) -> dict:
         x = body_layer(root, "smplx", "neutral", num_betas=16, dtype=torch.float64)
     except BodyModelError as err:
         return {"correspondence": None, "why": str(err)}
-    mean, worst = correspondence_error(h, x, load_marker_set(m.sets["smplh"]).ids,
-                                       load_marker_set(m.sets["smplx"]).ids, m.correspondence_poses)
+    mean, worst = correspondence_error(h, x, load_marker_set(m.sets["smplh"], root).ids,
+                                       load_marker_set(m.sets["smplx"], root).ids, m.correspondence_poses)
     return {"correspondence_mean_m": mean, "correspondence_max_m": worst,
             "correspondence_poses": m.correspondence_poses}
 
@@ -131,6 +131,11 @@ def markers(
             bad_objects[name] = str(err)
     for why in bad_objects.values():
         console.print(f"[yellow]rejected object[/yellow] {why}", highlight=False)
+    for family, name in sorted(m.sets.items()):  # a set that is absent stops the stage before any work
+        try:
+            load_marker_set(name, params.body_models.root)
+        except ValueError as err:
+            fail(f"markers.sets.{family}: {err}")
     config = derived_config(params, reader, objects)
     # every (family, gender) the clips use, up front: a missing model stops the stage once
     used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
@@ -164,19 +169,20 @@ def derived_config(params, reader: StageReader, objects: dict[str, dict]) -> dic
         body_models_root=str(params.body_models.root), sets=dict(m.sets),
         template_keys=sorted(f"{g}/{k}" for g, sub in statics.groups() for k, _ in sub.arrays()),
         sample_points={k: v["sample_points"] for k, v in objects.items()},
-        features=dict(foot_markers=tuple(_foot_markers(m.sets)), contact_markers=tuple(_contact_markers(m.sets)),
+        features=dict(foot_markers=tuple(_foot_markers(m.sets, params.body_models.root)),
+                      contact_markers=tuple(_contact_markers(m.sets, params.body_models.root)),
                       contact_height=m.foot_contact_height, contact_speed=m.foot_contact_speed,
                       fps=params.resample.fps),
     )
 
 
-def _foot_markers(sets: dict[str, str]) -> list[int]:
-    roles = load_marker_set(sets["smplx"]).roles
+def _foot_markers(sets: dict[str, str], root: Path) -> list[int]:
+    roles = load_marker_set(sets["smplx"], root).roles
     return [int(i) for i in np.concatenate([roles["right_foot"], roles["left_foot"]])]
 
 
-def _contact_markers(sets: dict[str, str]) -> list[int]:
-    return [int(i) for i in load_marker_set(sets["smplx"]).roles["foot_contact"]]
+def _contact_markers(sets: dict[str, str], root: Path) -> list[int]:
+    return [int(i) for i in load_marker_set(sets["smplx"], root).roles["foot_contact"]]
 
 
 @app.command("correspond")
@@ -196,7 +202,10 @@ def correspond_cmd(
         x = body_layer(root, "smplx", gender, num_betas=16, dtype=torch.float64)
     except BodyModelError as err:
         fail(str(err))
-    source = load_marker_set(smplh_set)
+    try:
+        source = load_marker_set(smplh_set, root)
+    except ValueError as err:
+        fail(str(err))
     matrix = load_correspondence(correspondence) if correspondence else None
     report = correspond(h, x, source.ids, correspondence=matrix, n_poses=poses)
     console.print(f"marker-to-marker error over {poses} poses: mean {report.mean_error * 1000:.2f} mm, "

@@ -9,7 +9,11 @@ for SMPL-X the face landmark embedding. They are not SMPL: the surface, rig and 
 space are our own (see `body_mesh` and `body_rig`), and every file says so.
 
 The 77 InterAct markers sit on these models at the anatomical places of the published
-marker set; `marker_documents()` gives their vertex ids for each family.
+marker set; `marker_documents()` gives their vertex ids for each family, picked on the very
+surfaces written, and `write_body_models` writes them beside the models
+(``root/synthetic_{smplh,smplx}.json``, where `pipeline.body.marker_sets` looks for sets it
+does not package). The surfaces come from floating-point mesh booleans whose last bits can
+differ between machines, so the ids are never shipped: each run picks its own.
 """
 
 from __future__ import annotations
@@ -260,8 +264,9 @@ def marker_documents(surfaces: SyntheticSurfaces | None = None) -> dict[str, dic
             "family": f"synthetic_{family}",
             "description": (
                 f"SYNTHETIC: the 77 InterAct markers on the toolkit's synthetic {display[family]} "
-                f"model ({counts[family]} vertices), not on real {display[family]}. Each id is the "
-                "vertex at the anatomical place of the published marker with the same index; the "
+                f"model ({counts[family]} vertices) written in this folder, not on real "
+                f"{display[family]}. Each id is the vertex at the anatomical place of the published "
+                "marker with the same index, picked on these very models; the "
                 "anatomical table (labels after MoSh++, places of the labels MoSh++ does not share "
                 "with the published ids) is our reconstruction. The SMPL-X ids are the SMPL-X vertices "
                 "at the rest positions of the SMPL-H ones."),
@@ -279,13 +284,14 @@ def marker_json(doc: dict) -> str:
     return "{\n" + ",\n".join([*lines, f'  "roles": {{\n{roles}\n  }}']) + "\n}\n"
 
 
-def write_marker_sets(folder: Path) -> list[Path]:
-    """Write ``synthetic_smplh.json`` and ``synthetic_smplx.json`` into `folder`."""
-    paths = []
-    for name, doc in marker_documents().items():
+def write_marker_sets(folder: Path, surfaces: SyntheticSurfaces) -> dict[str, Path]:
+    """Write ``synthetic_smplh.json`` and ``synthetic_smplx.json`` (the markers on
+    `surfaces`) into `folder`; paths keyed by set name."""
+    paths = {}
+    for name, doc in marker_documents(surfaces).items():
         path = Path(folder) / f"{name}.json"
         path.write_text(marker_json(doc))
-        paths.append(path)
+        paths[name] = path
     return paths
 
 
@@ -317,6 +323,8 @@ ext='npz')` loads them) with the real joint trees and vertex counts:
 - `smplx/SMPLX_{{NEUTRAL,MALE,FEMALE}}.npz`: 10,475 vertices, 55 joints, shapedirs with 300
   shape slots (the first 16 used, equal to the SMPL-H ones) and 100 expression slots (the
   first 10 used).
+- `synthetic_smplh.json`, `synthetic_smplx.json`: the 77 InterAct markers on these models
+  (vertex ids picked on the surfaces written here; marker set names for `markers.sets`).
 
 The surface is a closed union of tubes in the SMPL rest pose (T-pose, y up, facing +z,
 pelvis joint at the origin, soles at y = {GROUND_Y} for the neutral template). The
@@ -330,11 +338,12 @@ as it does for the real 16-beta SMPL-H.
 
 
 def write_body_models(root: Path, seed: int = 0) -> dict[str, Path]:
-    """Write the six synthetic model files and ``root/SYNTHETIC.md``.
+    """Write the six synthetic model files, their marker sets and ``root/SYNTHETIC.md``.
 
     seed drives the hand PCA basis beyond its first 20 rows and the expression mixtures;
     the surface, joints, skinning, shape space and marker places do not depend on it.
-    Returns paths keyed 'smplh/neutral', ..., 'smplx/female' and 'readme'.
+    Returns paths keyed 'smplh/neutral', ..., 'smplx/female', 'synthetic_smplh',
+    'synthetic_smplx' (the marker sets) and 'readme'.
     """
     root = Path(root)
     surfaces = synthetic_surfaces()
@@ -387,14 +396,9 @@ def write_body_models(root: Path, seed: int = 0) -> dict[str, Path]:
             path = folder / f"{family.upper()}_{gender.upper()}.npz"
             _write_npz(path, arrays)
             written[f"{family}/{gender}"] = path
+    written.update(write_marker_sets(root, surfaces))
     readme = root / "SYNTHETIC.md"
     readme.write_text(_readme())
     written["readme"] = readme
     return written
 
-
-if __name__ == "__main__":  # refresh the synthetic marker-set files after a geometry change
-    from pipeline.body.marker_sets import MARKER_SET_DIR
-
-    for written_path in write_marker_sets(MARKER_SET_DIR):
-        print(written_path)

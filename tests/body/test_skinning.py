@@ -38,7 +38,7 @@ def _smplx_forward(layer, fr, family):
 def test_marker_skinning_agrees_with_smplx_full_pass(body_models_root, family, gender):
     layer = body_layer(body_models_root, family, gender, num_betas=16, dtype=torch.float64)
     assert layer.num_betas == 16  # 16-beta SMPL-H is not capped at 10
-    ids = load_marker_set(f"synthetic_{family}").ids
+    ids = load_marker_set(f"synthetic_{family}", body_models_root).ids
     extra = np.arange(0, layer.v_template.shape[0], 997)  # any other vertex subset too
     subset = np.concatenate([ids, extra])
     skinner = SubsetSkinner(layer, subset)
@@ -56,7 +56,7 @@ def test_correctives_used_when_present(body_models_root):
     layer = body_layer(body_models_root, "smplx", "male", num_betas=10, dtype=torch.float64)
     g = torch.Generator().manual_seed(0)
     layer.posedirs = torch.randn(layer.posedirs.shape, generator=g, dtype=torch.float64) * 1e-3
-    ids = load_marker_set("synthetic_smplx").ids
+    ids = load_marker_set("synthetic_smplx", body_models_root).ids
     skinner = SubsetSkinner(layer, ids)
     assert skinner.has_correctives
     fr = _random_frames(8, seed=2)
@@ -69,7 +69,7 @@ def test_correctives_used_when_present(body_models_root):
 
 def test_differentiable_in_pose_and_shape(body_models_root):
     layer = body_layer(body_models_root, "smplh", "male", num_betas=16)
-    skinner = SubsetSkinner(layer, load_marker_set("synthetic_smplh").ids)
+    skinner = SubsetSkinner(layer, load_marker_set("synthetic_smplh", body_models_root).ids)
     fr = _random_frames(4, seed=3, dtype=torch.float32)
     pose = full_pose(fr, "smplh").requires_grad_(True)
     betas = fr["betas"].requires_grad_(True)
@@ -103,7 +103,7 @@ def test_one_shape_path_with_correctives_and_gradients(body_models_root, family,
     layer = body_layer(body_models_root, family, "neutral", num_betas=16, dtype=torch.float64)
     g = torch.Generator().manual_seed(5)
     layer.posedirs = torch.randn(layer.posedirs.shape, generator=g, dtype=torch.float64) * 1e-3
-    ids = load_marker_set(f"synthetic_{family}").ids
+    ids = load_marker_set(f"synthetic_{family}", body_models_root).ids
     skinner = SubsetSkinner(layer, ids)
     fr = _random_frames(20, seed=6)
     betas = fr["betas"][0]

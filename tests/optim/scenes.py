@@ -186,7 +186,7 @@ def ball_scene(root, family: str = "smplx", n_frames: int = 90) -> Scene:
     obj_rot, obj_t = _follow(body, pose, transl, pose0, transl0, RIGHT_WRIST, centre)
     frames = _frames_from_pose(pose, transl, obj_rot, obj_t, n_joints)
     return Scene("ball", family, frames, body.betas.astype(np.float32), _float_layer(str(root), family), assets,
-                 load_marker_set(f"synthetic_{family}"), mesh, grip_normal=np.array([0.0, -1.0, 0.0]))
+                 load_marker_set(f"synthetic_{family}", root), mesh, grip_normal=np.array([0.0, -1.0, 0.0]))
 
 
 def box_scene(root, family: str = "smplx", n_frames: int = 90) -> Scene:
@@ -212,7 +212,7 @@ def box_scene(root, family: str = "smplx", n_frames: int = 90) -> Scene:
     obj_rot, obj_t = _follow(body, pose, transl, pose0, transl0, CHEST, centre)
     frames = _frames_from_pose(pose, transl, obj_rot, obj_t, n_joints)
     return Scene("box", family, frames, body.betas.astype(np.float32), _float_layer(str(root), family), assets,
-                 load_marker_set(f"synthetic_{family}"), mesh, grip_normal=np.array([1.0, 0.0, 0.0]))
+                 load_marker_set(f"synthetic_{family}", root), mesh, grip_normal=np.array([1.0, 0.0, 0.0]))
 
 
 @cache

@@ -7,7 +7,6 @@ Run with ``pytest -s`` to see the figures.
 from __future__ import annotations
 
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,7 @@ import trimesh
 from scipy.spatial import ConvexHull, cKDTree
 from smplx.vertex_ids import vertex_ids as SMPLX_VERTEX_IDS
 
-from pipeline.body.marker_sets import MARKER_SET_NAMES, load_marker_set
+from pipeline.body.marker_sets import MARKER_SET_DIR, PACKAGED_MARKER_SETS, load_marker_set
 from pipeline.synth import bodies
 from pipeline.synth.body_mesh import rest_joints
 
@@ -53,21 +52,12 @@ LOAD_CONFIGS = [
 
 
 @pytest.fixture(scope="session")
-def model_root(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("synthetic_body_models")
-    start = time.perf_counter()
-    bodies.write_body_models(root)
-    print(f"\nwrote the 6 synthetic body models in {time.perf_counter() - start:.1f} s")
-    return root
-
-
-@pytest.fixture(scope="session")
-def model_data(model_root) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+def model_data(body_models_root) -> dict[tuple[str, str], dict[str, np.ndarray]]:
     out = {}
     for family in FAMILIES:
         for gender in GENDERS:
             # posedirs (all zeros, the bulk of each file) is read only where it is checked
-            with np.load(model_root / family / f"{family.upper()}_{gender.upper()}.npz") as f:
+            with np.load(body_models_root / family / f"{family.upper()}_{gender.upper()}.npz") as f:
                 out[family, gender] = {k: f[k] for k in f.files if k != "posedirs"}
     return out
 
@@ -108,8 +98,8 @@ def joint_index(data: dict[str, np.ndarray]) -> dict[str, int]:
     return {str(n): k for k, n in enumerate(data["joint_names"])}
 
 
-def test_files_are_labelled_synthetic(model_root, model_data):
-    readme = (model_root / "SYNTHETIC.md").read_text()
+def test_files_are_labelled_synthetic(body_models_root, model_data):
+    readme = (body_models_root / "SYNTHETIC.md").read_text()
     assert "SYNTHETIC" in readme and "NOT the SMPL-H or SMPL-X models" in readme
     for (family, gender), data in model_data.items():
         assert "SYNTHETIC" in str(data["SYNTHETIC"]), f"{family}/{gender} lacks the SYNTHETIC label"
@@ -118,9 +108,9 @@ def test_files_are_labelled_synthetic(model_root, model_data):
 
 @pytest.mark.parametrize("family", FAMILIES)
 @pytest.mark.parametrize("gender", GENDERS)
-def test_loads_and_poses_in_smplx(model_root, family, gender):
+def test_loads_and_poses_in_smplx(body_models_root, family, gender):
     for k, config in enumerate(LOAD_CONFIGS[2 * GENDERS.index(gender): 2 * GENDERS.index(gender) + 2]):
-        model = create(model_root, family, gender, **config)
+        model = create(body_models_root, family, gender, **config)
         # smplx 0.1.28 caps SMPL-H at 10 betas unless the file has 300 shape directions, as
         # for the real 16-beta SMPL-H (smplx issue #109); SMPL-X gives what is asked
         expected_betas = 10 if family == "smplh" else config["num_betas"]
@@ -138,7 +128,7 @@ def test_loads_and_poses_in_smplx(model_root, family, gender):
 
 
 @pytest.mark.parametrize("family", FAMILIES)
-def test_counts_trees_and_rig_arrays(model_root, model_data, family):
+def test_counts_trees_and_rig_arrays(body_models_root, model_data, family):
     data = model_data[family, "neutral"]
     n_v, n_j = N_VERTICES[family], N_JOINTS[family]
     names = [str(n) for n in data["joint_names"]]
@@ -154,7 +144,7 @@ def test_counts_trees_and_rig_arrays(model_root, model_data, family):
         else:
             expected = BODY_PARENT[name]
         assert names[parents[j]] == expected, f"parent of {name}"
-    with np.load(model_root / family / f"{family.upper()}_NEUTRAL.npz") as f:
+    with np.load(body_models_root / family / f"{family.upper()}_NEUTRAL.npz") as f:
         posedirs = f["posedirs"]
     assert posedirs.shape == (n_v, 3, 9 * (n_j - 1)) and not posedirs.any()
     n_shape = 16 if family == "smplh" else 400
@@ -227,7 +217,7 @@ def test_genders_differ_plausibly(model_data):
         assert fig["female"][2] / fig["female"][1] > fig["male"][2] / fig["male"][1]
 
 
-def test_smplh_and_smplx_coincide(model_root, model_data):
+def test_smplh_and_smplx_coincide(body_models_root, model_data):
     h, x = model_data["smplh", "neutral"], model_data["smplx", "neutral"]
     shared = [joint_index(x)[str(n)] for n in h["joint_names"]]
     rng = np.random.default_rng(0)
@@ -241,8 +231,8 @@ def test_smplh_and_smplx_coincide(model_root, model_data):
     # every SMPL-X vertex lies on the SMPL-H surface
     mesh_h = trimesh.Trimesh(h["v_template"], h["f"], process=False)
     _, off_surface, _ = trimesh.proximity.closest_point(mesh_h, x["v_template"][::7])
-    model_h = create(model_root, "smplh", use_pca=False, flat_hand_mean=True)
-    model_x = create(model_root, "smplx", use_pca=False, flat_hand_mean=True)
+    model_h = create(body_models_root, "smplh", use_pca=False, flat_hand_mean=True)
+    model_x = create(body_models_root, "smplx", use_pca=False, flat_hand_mean=True)
     kw = pose_kwargs("smplx", 16, 10, 45, seed=1)
     posed_x = model_x(**kw).vertices.detach().numpy()
     kw = {k: v for k, v in kw.items() if k not in ("jaw_pose", "leye_pose", "reye_pose", "expression")}
@@ -256,17 +246,35 @@ def test_smplh_and_smplx_coincide(model_root, model_data):
     assert np.percentile(posed_d, 99) < 0.002 and posed_d.max() < 0.01
 
 
-def test_marker_files_agree(surfaces):
-    sets = {name: load_marker_set(name) for name in MARKER_SET_NAMES}
+SYNTHETIC_SETS = ("synthetic_smplh", "synthetic_smplx")
+
+
+def test_marker_files_agree(body_models_root, surfaces):
+    """The sets written with the models are the procedure's ids on the surfaces of this very
+    run. Guards the packaged sets of old: picked on another machine's surfaces (mesh booleans
+    differ in the last bits between machines), 65 of their 77 SMPL-H ids were other vertices
+    here, up to 0.57 m from their places."""
+    sets = {name: load_marker_set(name, body_models_root) for name in (*PACKAGED_MARKER_SETS, *SYNTHETIC_SETS)}
     for name, m in sets.items():
         assert m.names == sets["smplh"].names, name
         assert {k: v.tolist() for k, v in m.roles.items()} == bodies.MARKER_ROLES, name
     assert sets["synthetic_smplh"].ids.max() < N_VERTICES["smplh"]
     assert sets["synthetic_smplx"].ids.max() < N_VERTICES["smplx"]
     assert (sets["smplh"].ids != sets["synthetic_smplh"].ids).sum() > 50  # own ids, not the real ones
-    docs = bodies.marker_documents(surfaces)  # the committed files are up to date
-    for name in ("synthetic_smplh", "synthetic_smplx"):
-        assert docs[name]["ids"] == sets[name].ids.tolist(), f"{name}.json is stale: run python -m pipeline.synth.bodies"
+    docs = bodies.marker_documents(surfaces)
+    for name in SYNTHETIC_SETS:
+        assert (body_models_root / f"{name}.json").is_file()
+        assert docs[name]["ids"] == sets[name].ids.tolist(), name
+
+
+def test_synthetic_sets_are_not_packaged(tmp_path):
+    """Only the published sets ship; a synthetic set is found in the body-models folder or
+    not at all, with a message that says who writes it."""
+    assert sorted(p.stem for p in MARKER_SET_DIR.glob("*.json")) == sorted(PACKAGED_MARKER_SETS)
+    with pytest.raises(ValueError, match="no body-models folder"):
+        load_marker_set("synthetic_smplx")
+    with pytest.raises(ValueError, match=r"synthetic_smplx\.json does not exist.*interact synth-bodies"):
+        load_marker_set("synthetic_smplx", tmp_path)
 
 
 @pytest.mark.skipif(not MARKERS_MD.is_file(), reason="../shared/reference/markers.md is absent")
@@ -277,9 +285,9 @@ def test_published_ids_match_reference():
 
 
 @pytest.mark.parametrize("family", FAMILIES)
-def test_markers_sit_on_their_body_parts(model_data, family):
+def test_markers_sit_on_their_body_parts(body_models_root, model_data, family):
     data = model_data[family, "neutral"]
-    markers = load_marker_set(f"synthetic_{family}")
+    markers = load_marker_set(f"synthetic_{family}", body_models_root)
     v, w, jx = data["v_template"], data["weights"], joint_index(data)
     names = [str(n) for n in data["joint_names"]]
     joints = data["J_regressor"] @ v
@@ -312,13 +320,14 @@ def test_markers_sit_on_their_body_parts(model_data, family):
             assert dominant[k] in chain
 
 
-def test_smplh_and_smplx_markers_coincide(model_root, model_data):
+def test_smplh_and_smplx_markers_coincide(body_models_root, model_data):
     h, x = model_data["smplh", "neutral"], model_data["smplx", "neutral"]
-    ids_h, ids_x = load_marker_set("synthetic_smplh").ids, load_marker_set("synthetic_smplx").ids
+    ids_h = load_marker_set("synthetic_smplh", body_models_root).ids
+    ids_x = load_marker_set("synthetic_smplx", body_models_root).ids
     rng = np.random.default_rng(2)
     rest = max(np.abs(shaped(h, b)[ids_h] - shaped(x, b)[ids_x]).max() for b in rng.uniform(-2, 2, (8, 16)))
-    model_h = create(model_root, "smplh", use_pca=False, flat_hand_mean=True)
-    model_x = create(model_root, "smplx", use_pca=False, flat_hand_mean=True)
+    model_h = create(body_models_root, "smplh", use_pca=False, flat_hand_mean=True)
+    model_x = create(body_models_root, "smplx", use_pca=False, flat_hand_mean=True)
     kw = pose_kwargs("smplx", 64, 10, 45, seed=3, scale=0.4)
     posed_x = model_x(**kw).vertices.detach().numpy()[:, ids_x]
     kw = {k: v for k, v in kw.items() if k not in ("jaw_pose", "leye_pose", "reye_pose", "expression")}
@@ -330,7 +339,7 @@ def test_smplh_and_smplx_markers_coincide(model_root, model_data):
 
 
 @pytest.mark.parametrize("family", FAMILIES)
-def test_smplx_keypoint_ids_are_anatomical(model_data, family):
+def test_smplx_keypoint_ids_are_anatomical(body_models_root, model_data, family):
     data = model_data[family, "neutral"]
     v = data["v_template"]
     ids = SMPLX_VERTEX_IDS[family]
@@ -341,12 +350,12 @@ def test_smplx_keypoint_ids_are_anatomical(model_data, family):
         big = side.upper()
         assert v[ids[f"{big}Heel"], 2] < v[ids[f"{big}BigToe"], 2] - 0.2
         assert v[ids[f"{big}BigToe"], 1] < -0.9 and v[ids[f"{big}Heel"], 1] < -0.9
-    tips = load_marker_set(f"synthetic_{family}")
+    tips = load_marker_set(f"synthetic_{family}", body_models_root)
     assert [ids[f"r{f}"] for f in ("thumb", "index", "middle", "ring", "pinky")] == \
         tips.ids[tips.roles["right_fingertips"]].tolist()
 
 
-def test_hand_pca(model_root, model_data):
+def test_hand_pca(body_models_root, model_data):
     for family in FAMILIES:
         data = model_data[family, "neutral"]
         for side in "lr":
@@ -358,8 +367,8 @@ def test_hand_pca(model_root, model_data):
         assert np.linalg.norm(data["hands_meanr"]) > 0.5
     data = model_data["smplx", "neutral"]
     # a full hand pose converts to 45 PCA coefficients of the non-flat model exactly
-    full = create(model_root, "smplx", use_pca=False, flat_hand_mean=True)
-    pca = create(model_root, "smplx", use_pca=True, num_pca_comps=45, flat_hand_mean=False)
+    full = create(body_models_root, "smplx", use_pca=False, flat_hand_mean=True)
+    pca = create(body_models_root, "smplx", use_pca=True, num_pca_comps=45, flat_hand_mean=False)
     theta = 0.4 * torch.randn(1, 45, generator=torch.Generator().manual_seed(4), dtype=torch.float64)
     coeffs = {s: (theta.numpy() - data[f"hands_mean{s}"]) @ data[f"hands_components{s}"].T for s in "lr"}
     v_full = full(left_hand_pose=theta.float(), right_hand_pose=theta.float()).vertices
@@ -371,16 +380,16 @@ def test_hand_pca(model_root, model_data):
     curl = c[0] * 1.3 + c[3] * 0.4 - c[4] * 0.2
     assert np.abs((curl @ c.T)[24:]).max() < 1e-12
     # the relaxed mean curls the fingertips towards the palm (palms face down at rest)
-    relaxed = create(model_root, "smplx", use_pca=True, num_pca_comps=12, flat_hand_mean=False)
-    tips = load_marker_set("synthetic_smplx")
+    relaxed = create(body_models_root, "smplx", use_pca=True, num_pca_comps=12, flat_hand_mean=False)
+    tips = load_marker_set("synthetic_smplx", body_models_root)
     tip_ids = tips.ids[np.concatenate([tips.roles["right_fingertips"], tips.roles["left_fingertips"]])]
     drop = (full().vertices - relaxed().vertices)[0, tip_ids, 1].detach().numpy()
     print(f"\nrelaxed hand mean lowers the fingertips by {1000 * drop.min():.0f}-{1000 * drop.max():.0f} mm")
     assert (drop > 0.003).all()
 
 
-def test_face_landmarks_and_expressions(model_root, model_data):
-    model = create(model_root, "smplx", use_face_contour=True, num_expression_coeffs=10)
+def test_face_landmarks_and_expressions(body_models_root, model_data):
+    model = create(body_models_root, "smplx", use_face_contour=True, num_expression_coeffs=10)
     out = model(expression=torch.zeros(1, 10), jaw_pose=torch.tensor([[0.3, 0.0, 0.0]]))
     head = out.joints[0, 15]
     landmarks = out.joints[0, 55 + 21:]
@@ -394,9 +403,9 @@ def test_face_landmarks_and_expressions(model_root, model_data):
     assert not data["shapedirs"][:, :, 310:].any()
 
 
-def test_writing_is_deterministic(tmp_path, model_root):
+def test_writing_is_deterministic(tmp_path, body_models_root):
     written = bodies.write_body_models(tmp_path)
     for key, path in written.items():
         again = path.read_bytes()
-        first = (model_root / path.relative_to(tmp_path)).read_bytes()
+        first = (body_models_root / path.relative_to(tmp_path)).read_bytes()
         assert again == first, f"{key}: a second write differs from the first"

@@ -1,13 +1,17 @@
 """The 77-marker sets as data: vertex ids per body-model family, in InterAct marker order.
 
-One JSON file per family in this folder: ``smplh`` and ``smplx`` (the published InterAct
-ids on the real topologies) and ``synthetic_smplh`` / ``synthetic_smplx`` (the same
-anatomical places on the toolkit's synthetic models). Marker k is the same place in all.
+Packaged here: ``smplh`` and ``smplx``, the published InterAct ids on the real topologies
+(the product's data). Any other name is looked up in the body-models folder as
+``<body_models.root>/<name>.json``: the fixture generator (`interact synth-bodies`) writes
+``synthetic_smplh`` / ``synthetic_smplx`` there, beside the synthetic models they were
+picked on, so a set always matches the bodies of the same run. Marker k is the same place
+in every set.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +19,7 @@ import numpy as np
 
 N_MARKERS = 77
 MARKER_SET_DIR = Path(__file__).resolve().parent
-MARKER_SET_NAMES = ("smplh", "smplx", "synthetic_smplh", "synthetic_smplx")
+PACKAGED_MARKER_SETS = ("smplh", "smplx")
 
 
 @dataclass(frozen=True)
@@ -29,16 +33,30 @@ class MarkerSet:
     description: str
 
 
-def load_marker_set(name: str) -> MarkerSet:
-    """Read ``<name>.json`` from this folder (or a marker-set .json path) and check its fields."""
+def marker_set_path(name: str, body_models_root: str | os.PathLike | None = None) -> Path:
+    """The file of marker set ``name``: a .json path as given, a packaged set (smplh, smplx),
+    or ``<body_models_root>/<name>.json``."""
     if name.endswith(".json"):
         path = Path(name)
         if not path.is_file():
             raise ValueError(f"marker set file {path} does not exist")
-    elif name not in MARKER_SET_NAMES:
-        raise ValueError(f"marker set {name!r}: expected one of {MARKER_SET_NAMES} or a .json path")
-    else:
-        path = MARKER_SET_DIR / f"{name}.json"
+        return path
+    if name in PACKAGED_MARKER_SETS:
+        return MARKER_SET_DIR / f"{name}.json"
+    if body_models_root is None:
+        raise ValueError(f"marker set {name!r}: not packaged (packaged: {', '.join(PACKAGED_MARKER_SETS)}) "
+                         "and no body-models folder given to look in")
+    path = Path(body_models_root) / f"{name}.json"
+    if not path.is_file():
+        hint = " (`interact synth-bodies` writes it with the synthetic models)" if name.startswith("synthetic_") else ""
+        raise ValueError(f"marker set {name!r}: not packaged (packaged: {', '.join(PACKAGED_MARKER_SETS)}) "
+                         f"and {path} does not exist{hint}; or give a .json path")
+    return path
+
+
+def load_marker_set(name: str, body_models_root: str | os.PathLike | None = None) -> MarkerSet:
+    """Read marker set ``name`` (see `marker_set_path`) and check its fields."""
+    path = marker_set_path(name, body_models_root)
     doc = json.loads(path.read_text())
     for key in ("family", "description", "ids", "names", "roles"):
         if key not in doc:
@@ -57,3 +75,4 @@ def load_marker_set(name: str) -> MarkerSet:
                              f"got {members.tolist()}")
         roles[role] = members
     return MarkerSet(doc["family"], ids, tuple(doc["names"]), roles, doc["description"])
+
