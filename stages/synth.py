@@ -16,23 +16,34 @@ from pipeline.store.atomic import atomic_dir
 from stages.common import FORCE_OPTION, PARAMS_OPTION, console, fail, params_or_exit, refusals
 
 
+def _require_generator() -> None:
+    """Stop with the install command where the fixture generator's extra is absent (an
+    install for the real dataset: ``pip install -e .``)."""
+    from pipeline.synth import missing_modules
+
+    missing = missing_modules()
+    if missing:
+        fail(f"the SYNTHETIC fixture generator needs the 'synth' extra ({', '.join(missing)} not "
+             "installed): pip install -e '.\\[synth]'")  # rich would read a bare [synth] as markup
+
+
 def synth_bodies(
     out_dir: Path | None = typer.Option(None, "--out", help="Output folder (default: synth.bodies_dir)."),
     force: bool = FORCE_OPTION,
     params_path: Path = PARAMS_OPTION,
 ) -> None:
-    """Write SYNTHETIC SMPL-H and SMPL-X body models (smplx layout, male/female/neutral)."""
+    """Write SYNTHETIC SMPL-H and SMPL-X body models (smplx layout, male/female/neutral) and
+    their 77-marker sets (synthetic_smplh.json, synthetic_smplx.json beside them)."""
     params = params_or_exit(params_path)
-    out = out_dir or params.synth.bodies_dir
-    with refusals(), atomic_dir(out, stage="synth-bodies", force=force) as tmp:
-        written = synth_write_bodies(tmp, params.synth.seed)
-    console.print(f"synth-bodies: {len(written) - 1} SYNTHETIC body models -> {out}")
-
-
-def synth_write_bodies(root: Path, seed: int) -> dict[str, Path]:
+    _require_generator()
     from pipeline.synth.bodies import write_body_models
 
-    return write_body_models(root, seed=seed)
+    out = out_dir or params.synth.bodies_dir
+    with refusals(), atomic_dir(out, stage="synth-bodies", force=force) as tmp:
+        written = write_body_models(tmp, seed=params.synth.seed)
+    models = [k for k in written if "/" in k]
+    sets = [k for k in written if k.startswith("synthetic_")]
+    console.print(f"synth-bodies: {len(models)} SYNTHETIC body models, marker sets {', '.join(sets)} -> {out}")
 
 
 def synth_sources(
@@ -46,6 +57,8 @@ def synth_sources(
     source's kind injected, magnitudes recorded), and <out>/truth/<source>/ holds the clean
     clips at 30 fps in the data contract, to score later stages against.
     """
+    params = params_or_exit(params_path)
+    _require_generator()
     import json
 
     import numpy as np
@@ -56,7 +69,6 @@ def synth_sources(
     from pipeline.synth.native import carried, write_source
     from pipeline.synth.objects import chair_parts, object_mesh
 
-    params = params_or_exit(params_path)
     bodies, cfg = params.synth.bodies_dir, params.synth
     if not (bodies / "smplx").is_dir():
         fail(f"{bodies}: no synthetic body models; run `interact synth-bodies` first")
@@ -106,9 +118,10 @@ def synth_preview(
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Draw one SYNTHETIC clip per source (body and object at a few frames) to a PNG."""
+    params = params_or_exit(params_path)
+    _require_generator()
     from pipeline.synth.preview import render_fixture_preview
 
-    params = params_or_exit(params_path)
     bodies = params.synth.bodies_dir
     if not (bodies / "smplx").is_dir():
         fail(f"{bodies}: no synthetic body models; run `interact synth-bodies` first")
