@@ -1,20 +1,35 @@
 """HODome (NeuralDome) as released: SMPL-X bodies (2026) or SMPL-H (legacy), object matrices.
 
-Layout under the release root (``shared/reference/sources.md``):
+Layout under the release root (``shared/reference/sources.md``, "Corrections"), as the
+NeuralDome toolbox (github.com/Juzezhang/NeuralDome_Toolbox) writes and reads it:
 
 - ``smplx/<subjectNN_obj>.npz`` (2026): ``frame_ids`` (T,), ``betas`` (T,10), ``global_orient``,
   ``transl``, ``jaw_pose``, ``leye_pose``, ``reye_pose`` (T,3), ``body_pose`` (T,63),
   ``left_hand_pose`` / ``right_hand_pose`` (T,45) full axis-angle, ``expression``, ``gender``
-  (neutral). The NeuralDome tools pose them with ``smplx.create(use_pca=False,
-  flat_hand_mean=True)`` (`Options.flat_hand_mean`). Jaw, eyes and expression have no
-  place in the data contract and are not read.
-- ``smplh/<seq>.npz`` (legacy): ``betas`` (T,1,16), ``poses`` (T,1,W), ``Rh``, ``Th`` (T,1,3),
-  SMPL-H neutral in EasyMocap's convention ``v = R(Rh) @ lbs(poses) + Th``: the root
-  rotation ``Rh`` turns about the model origin, not the pelvis. ``W`` is unconfirmed:
-  156 (full hands, used as they are) or 66 + 2k (k hand PCA components per hand).
+  (neutral). The toolbox (``scripts/utils/pose_source.py``) poses them with
+  ``smplx.create(use_pca=False, flat_hand_mean=True)`` (`Options.flat_hand_mean`). Jaw, eyes
+  and expression have no place in the data contract and are not read.
+- ``smplh/<seq>.npz`` (legacy): written by the toolbox's ``scripts/process_all_ground.py``
+  from EasyMocap's per-frame JSON: ``betas`` (T,1,16) (EasyMocap ``shapes``), ``poses``
+  (T,1,W), ``Rh``, ``Th`` (T,1,3), ``gender`` neutral, 60 fps, already ground-aligned.
+  That script has already turned ``Th`` into the standard SMPL convention,
+  ``Th = Th_easymocap - J0 + R(Rh) J0`` (``convert_to_standard_smpl_Th``), which is smplx's
+  ``transl`` for ``global_orient = Rh * poses[:3]``: it is read as it is
+  (`Options.legacy_translation` converts raw EasyMocap output instead). ``W`` is one of the
+  layouts of the toolbox's EasyMocap SMPL-H models (``models/body_models_easymocap``), all
+  with PCA-12 hands on MANO's (non-flat) hand mean (``cfg_hand``: ``use_pca``,
+  ``use_flat_mean=False``, ``num_pca_comps=12``):
+  156 = root, body and both hands as LBS takes them (``SMPLHModel.extend_poses`` returns
+  them unchanged; the released files hold these); 63 = body only without the root
+  (``SMPLHModel``: the root rotation is zero, the hands come from ``handl`` / ``handr``
+  (T,1,12) PCA coefficients where the file has them, else the hand mean); 90 = root, body
+  and 12 PCA coefficients per hand (``SMPLlayer.extend_pose``). Any other width is refused.
 - ``object/<seq>.npz``: ``object_R`` (T,3,3), ``object_T`` (T,1,3), ``mocap_frame_rate`` (60).
+  Downloads made before 30 June 2024 store ``object_R`` transposed (the toolbox README's
+  update of that day): `Options.object_rotation_transposed`.
 - ``scaned_object/<obj>/<obj>_face1000.obj`` (or inside ``scaned_object/<obj>.tar``): the
-  template; ``v = object_R @ (v_template - mean) + object_T`` with the mean of its vertices.
+  template; ``v = object_R @ (v_template - mean) + object_T`` with the mean of its vertices
+  (``process_all_ground.py``: ``T += mean_V @ R.T``).
 
 The world is ground-aligned and y-up (metres): ``world_to_yup`` is the identity. The
 subject is the first ``_`` token of the sequence name, the object the last.
@@ -67,9 +82,13 @@ class Options(AdapterOptions):
     flat_hand_mean: bool = True
     """``smplx/`` hand poses are relative to the flat hand (True, as the NeuralDome tools
     pose them with ``flat_hand_mean=True``); False: relative to the model's hand mean."""
-    legacy_pca_flat_hand_mean: bool = False
-    """EasyMocap's ``use_flat_mean`` for legacy ``smplh/`` files with PCA hands; the
-    NeuralDome toolbox sets it False (the MANO hand mean is added to the PCA pose)."""
+    legacy_translation: Literal["standard", "easymocap"] = "standard"
+    """What ``Th`` of legacy ``smplh/`` files means: ``standard`` (the released files: the
+    toolbox's process_all_ground.py already wrote smplx's ``transl``, Th - J0 + R(Rh) J0);
+    ``easymocap``: raw EasyMocap output, ``v = R(Rh) @ lbs(poses) + Th``, converted here."""
+    object_rotation_transposed: bool = False
+    """True for downloads made before 30 June 2024, whose ``object_R`` holds the transposed
+    rotation (NeuralDome toolbox README, update of 30 June 2024): the matrix is transposed back."""
     object_frames: Literal["auto", "frame_ids", "rows"] = "auto"
     """How ``object/<seq>.npz`` rows match body rows: by the body's ``frame_ids`` (the
     NeuralDome viewer indexes ``object_R[frame]``), row by row, or ``auto``: rows when the
@@ -184,47 +203,70 @@ def legacy_root(rh: np.ndarray, th: np.ndarray, root_pose: np.ndarray, pelvis: n
     """EasyMocap root (``Rh`` about the origin, ``Th``) -> smplx (global_orient, transl) (T,3).
 
     EasyMocap: ``v = R_h (R_0 (x - J0) + J0) + Th``; smplx: ``v = R_g (x - J0) + J0 + t``.
-    So ``R_g = R_h R_0`` and ``t = R_h J0 + Th - J0`` (``root_pose`` = ``poses[:, :3]``,
-    J0 (3,) the rest pelvis).
+    So ``R_g = R_h R_0`` and ``t = R_h J0 + Th - J0`` (``root_pose`` = the LBS root
+    rotation R_0 (T,3), J0 (3,) the rest pelvis) - the toolbox's ``convert_to_standard_smpl_Th``.
     """
     r_h = rotation_matrices(rh)
     orient = matrices_to_axis_angle(r_h @ rotation_matrices(root_pose))
     return orient, r_h @ pelvis + th - pelvis
 
 
-def _legacy_hands(path: Path, poses: np.ndarray, models: BodyModels, options: Options):
-    """Full hands (T,15,3) x 2 relative to the flat hand, and what the file held."""
-    width = poses.shape[1]
+LEGACY_PCA = 12  # the toolbox's cfg_hand.num_pca_comps
+LEGACY_WIDTHS = {
+    156: "root, body and full hands (SMPLHModel, as LBS takes them)",
+    63: "body without root (SMPLHModel; hands from handl/handr or the hand mean)",
+    66 + 2 * LEGACY_PCA: f"root, body and {LEGACY_PCA} hand PCA coefficients per hand (SMPLlayer)",
+}
+
+
+def _legacy_pose(path: Path, data: Mapping, poses: np.ndarray, models: BodyModels):
+    """(root (T,3), body (T,21,3), left, right (T,15,3) relative to the flat hand, layout) of
+    legacy ``poses`` (T,W), by its width (`LEGACY_WIDTHS`)."""
+    n, width = poses.shape
+    if width not in LEGACY_WIDTHS:
+        raise SourceError(path, "poses", "a width of " + ", ".join(f"{w} ({what})" for w, what in
+                                                                  LEGACY_WIDTHS.items()), width)
     if width == 156:
-        return poses[:, 66:111].reshape(-1, 15, 3), poses[:, 111:156].reshape(-1, 15, 3), "full"
-    k = (width - 66) // 2
-    if (width - 66) % 2 or not 1 <= k <= 45:
-        raise SourceError(path, "poses", "width 156 (full hands) or 66 + 2k (k hand PCA components)", width)
+        return (poses[:, :3], poses[:, 3:66].reshape(n, 21, 3), poses[:, 66:111].reshape(n, 15, 3),
+                poses[:, 111:156].reshape(n, 15, 3), "full")
     comps_l, mean_l, comps_r, mean_r = models.hand_pca("smplh", "neutral")
-    flat = options.legacy_pca_flat_hand_mean
-    left = hands_from_pca(poses[:, 66 : 66 + k], comps_l, mean_l, flat)
-    right = hands_from_pca(poses[:, 66 + k :], comps_r, mean_r, flat)
-    return left, right, f"pca{k}"
+    if width == 63:
+        coeffs = [_flat(data.get(k)) for k in ("handl", "handr")]
+        if coeffs[0] is None and coeffs[1] is None:
+            coeffs, held = [np.zeros((n, 0))] * 2, "mean"  # SMPLHModel: no handl/handr -> the mean hand
+        else:
+            coeffs = [check_array(path, k, c, (n, -1)) for k, c in zip(("handl", "handr"), coeffs, strict=True)]
+            if coeffs[0].shape[1] != coeffs[1].shape[1] or not 1 <= coeffs[0].shape[1] <= 45:
+                raise SourceError(path, "handr", f"as many PCA coefficients as handl ({coeffs[0].shape[1]}, "
+                                  "1 to 45)", coeffs[1].shape[1])
+            held = f"pca{coeffs[0].shape[1]}"
+        root, body = np.zeros((n, 3)), poses
+    else:
+        coeffs = [poses[:, 66 : 66 + LEGACY_PCA], poses[:, 66 + LEGACY_PCA :]]
+        root, body, held = poses[:, :3], poses[:, 3:66], f"pca{LEGACY_PCA}"
+    left = hands_from_pca(coeffs[0], comps_l, mean_l, False)
+    right = hands_from_pca(coeffs[1], comps_r, mean_r, False)
+    return root, body.reshape(n, 21, 3), left, right, held
 
 
 def _legacy_body(path: Path, data: Mapping, models: BodyModels, options: Options):
     poses = check_array(path, "poses", _flat(data.get("poses")), (-1, -1))
     n = poses.shape[0]
     check_frames(path, "poses", n)
-    if poses.shape[1] < 66:
-        raise SourceError(path, "poses", "at least 66 values per frame (root + 21 body joints)", poses.shape[1])
     rh = check_array(path, "Rh", _flat(data.get("Rh")), (n, 3))
     th = check_array(path, "Th", _flat(data.get("Th")), (n, 3))
     betas, spread = sequence_betas(path, "betas", _flat(data.get("betas")), 16, n)
-    left, right, held = _legacy_hands(path, poses, models, options)
-    pelvis = models.rest_pelvis("smplh", "neutral", betas)
-    orient, transl = legacy_root(rh, th, poses[:, :3], pelvis)
+    root, body_pose, left, right, held = _legacy_pose(path, data, poses, models)
+    if options.legacy_translation == "easymocap":
+        orient, transl = legacy_root(rh, th, root, models.rest_pelvis("smplh", "neutral", betas))
+    else:  # process_all_ground.py wrote Th = Th - J0 + R(Rh) J0: smplx's transl for R(Rh) R_0
+        orient, transl = matrices_to_axis_angle(rotation_matrices(rh) @ rotation_matrices(root)), th
     body = {
-        "body/transl": transl, "body/global_orient": orient,
-        "body/body_pose": poses[:, 3:66].reshape(n, 21, 3),
+        "body/transl": transl, "body/global_orient": orient, "body/body_pose": body_pose,
         "body/left_hand_pose": left, "body/right_hand_pose": right,
     }
-    return body, betas, "neutral", {"layout": "smplh-legacy", "hands": held, "betas_spread": spread}
+    return body, betas, "neutral", {"layout": "smplh-legacy", "hands": held, "betas_spread": spread,
+                                    "legacy_translation": options.legacy_translation}
 
 
 def _frame_ids(path: Path, data: Mapping, n: int, extra: dict[str, Any]) -> np.ndarray:
@@ -253,6 +295,9 @@ def _object_pose(path: Path, frame_ids: np.ndarray, options: Options, extra: dic
                           f"{int(frame_ids[-1])} (indexed by the body's frame_ids)", n_obj)
     rows = np.arange(n) if mode == "rows" else frame_ids
     rotation = check_rotations(path, "object_R", raw, n_obj)[rows]
+    if options.object_rotation_transposed:
+        rotation = np.swapaxes(rotation, -1, -2)
+    extra["object_rotation_transposed"] = options.object_rotation_transposed
     translation = check_array(path, "object_T", _flat(data.get("object_T")), (n_obj, 3))[rows]
     extra["object_frames"] = mode
     if "mocap_frame_rate" in data:

@@ -1,5 +1,6 @@
-"""HODome adapter: the SYNTHETIC 2026 release matches its clips' truth, the legacy SMPL-H
-layout converts EasyMocap's root, and bad input is named and rejected item by item.
+"""HODome adapter: the SYNTHETIC 2026 release matches its clips' truth, legacy SMPL-H files
+written as the NeuralDome toolbox writes them pose as its EasyMocap model does, and bad
+input is named and rejected item by item.
 
 Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
 """
@@ -9,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import shutil
 import tarfile
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.motion.world import object_vertices, transform_sequence
-from pipeline.sources.base import SourceError
+from pipeline.sources.base import BodyModels, SourceError
 from pipeline.sources.common import read_mesh
 from pipeline.sources.hodome import ADAPTER, HODomeAdapter
 from pipeline.synth.native import write_source
@@ -187,68 +188,177 @@ def test_flat_hand_mean_option_adds_the_model_mean(release, body_models):
         HODomeAdapter.with_options({"flat_hands": True})
 
 
-def _legacy_release(tmp_path: Path, models: Path, pca: int | None) -> tuple[Path, np.ndarray, np.ndarray]:
-    """A hand-made legacy layout (smplh/ + object/ + scaned_object/) and the vertices
-    EasyMocap gives its bodies, computed here directly: ``R(Rh) @ lbs(poses) + Th``."""
-    rng = np.random.default_rng(7)
+LEGACY_SEQ = "subject07_box"
+REAL_PELVIS = np.array([0.0, -0.22, 0.03])  # roughly where the real SMPL-H rest pelvis sits (m)
+
+
+@pytest.fixture(scope="module")
+def legacy_models(tmp_path_factory, body_models_root) -> Path:
+    """The synthetic SMPL-H neutral model moved so that its rest pelvis sits where the real
+    model's does: the synthetic one has it at the origin, where ``R(Rh) J0 - J0`` vanishes and
+    a wrong root convention could not show."""
+    root = tmp_path_factory.mktemp("legacy-body-models")
+    (root / "smplh").mkdir()
+    with np.load(body_models_root / "smplh" / "SMPLH_NEUTRAL.npz", allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["v_template"] = arrays["v_template"] + REAL_PELVIS
+    arrays["J"] = arrays["J"] + REAL_PELVIS
+    np.savez(root / "smplh" / "SMPLH_NEUTRAL.npz", **arrays)
+    return root
+
+
+def _easymocap_vertices(models: Path, width: int, poses: np.ndarray, betas: np.ndarray, rh: np.ndarray,
+                        th_raw: np.ndarray, hands: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and joints the toolbox's EasyMocap SMPL-H model gives a legacy frame set,
+    ``R(Rh) @ lbs(poses, shapes) + Th`` with hands on MANO's non-flat mean, through smplx:
+    156 = root, body, full hands as LBS takes them (``SMPLHModel.extend_poses`` returns them
+    as they are); 63 = body without root, PCA hands ``hands`` (T,2k) or the mean (None);
+    90 = root, body, 12 PCA coefficients per hand (``SMPLlayer.extend_pose``)."""
+    n = poses.shape[0]
+    if width == 156:
+        model = _layer(str(models), "smplh", "neutral")
+        root, body, left, right = poses[:, :3], poses[:, 3:66], poses[:, 66:111], poses[:, 111:]
+    else:
+        k = 12 if width == 90 else (0 if hands is None else hands.shape[1] // 2)
+        model = _layer(str(models), "smplh", "neutral", use_pca=True, num_pca_comps=max(k, 1), flat_hand_mean=False)
+        if width == 90:
+            root, body, left, right = poses[:, :3], poses[:, 3:66], poses[:, 66:78], poses[:, 78:]
+        else:
+            root, body = np.zeros((n, 3)), poses
+            left, right = (np.zeros((n, 1)),) * 2 if hands is None else (hands[:, :k], hands[:, k:])
+    t = partial(torch.as_tensor, dtype=torch.float64)
+    with torch.no_grad():
+        out = model(betas=t(np.tile(betas[: model.num_betas], (n, 1))), global_orient=t(root), body_pose=t(body),
+                    left_hand_pose=t(left), right_hand_pose=t(right))
+    rot = Rotation.from_rotvec(rh).as_matrix()
+    lift = [np.einsum("tij,tvj->tvi", rot, x.numpy()) + th_raw[:, None] for x in (out.vertices, out.joints)]
+    return lift[0], lift[1]
+
+
+def _toolbox_legacy_release(tmp_path: Path, models: Path, width: int = 156, handl: bool = False,
+                            raw_th: bool = False) -> tuple[Path, tuple[np.ndarray, np.ndarray], dict]:
+    """A legacy ``smplh/`` + ``object/`` + ``scaned_object/`` release written here as the NeuralDome
+    toolbox's ``scripts/process_all_ground.py`` writes it: per-frame EasyMocap parameters
+    stacked with their one-person axis ((T,1,...)), ``Th`` converted to the standard SMPL
+    convention ``Th - J0 + R(Rh) J0`` (``convert_to_standard_smpl_Th``; ``raw_th`` keeps
+    EasyMocap's own), model 'smplh', gender 'neutral', 60 fps; object ``object_R`` (T,3,3),
+    ``object_T`` (T,1,3). Returns (root, expected (vertices, joints), the written arrays)."""
+    rng = np.random.default_rng(7 + width)
     n = 12
     betas = np.zeros(16)
-    betas[:10] = rng.normal(0, 1, 10)
-    root_pose = Rotation.from_rotvec(rng.normal(0, 0.3, (n, 3))).as_rotvec()
-    body_pose = rng.normal(0, 0.3, (n, 63))
+    betas[:10] = rng.normal(0, 1, 10)  # the synthetic SMPL-H model has 10 shape directions
+    body = rng.normal(0, 0.3, (n, 63))
+    root_pose = np.zeros((n, 3)) if width == 63 else rng.normal(0, 0.3, (n, 3))
+    hands = rng.normal(0, 1.0, (n, 24)) if (width == 63 and handl) else None
+    tail = {156: rng.normal(0, 0.4, (n, 90)), 90: rng.normal(0, 1.0, (n, 24)), 63: np.zeros((n, 0))}[width]
+    poses = body if width == 63 else np.concatenate([root_pose, body, tail], axis=1)
     rh = Rotation.random(n, random_state=3).as_rotvec()
-    th = rng.normal(0, 1, (n, 3))
-    if pca is None:
-        hand_part = rng.normal(0, 0.4, (n, 90))
-        model = _layer(str(models), "smplh", "neutral")
-        hand_args = {"left_hand_pose": hand_part[:, :45], "right_hand_pose": hand_part[:, 45:]}
-    else:
-        hand_part = rng.normal(0, 1.0, (n, 2 * pca))
-        model = _layer(str(models), "smplh", "neutral", use_pca=True, num_pca_comps=pca, flat_hand_mean=False)
-        hand_args = {"left_hand_pose": hand_part[:, :pca], "right_hand_pose": hand_part[:, pca:]}
-    f64 = {k: torch.as_tensor(v, dtype=torch.float64) for k, v in hand_args.items()}
-    with torch.no_grad():
-        lbs = model(betas=torch.as_tensor(np.tile(betas[: model.num_betas], (n, 1))), global_orient=torch.as_tensor(root_pose),
-                    body_pose=torch.as_tensor(body_pose), **f64).vertices.numpy()
-    expected = np.einsum("tij,tvj->tvi", Rotation.from_rotvec(rh).as_matrix(), lbs) + th[:, None]
-    root = tmp_path / "hodome-legacy"
+    th_raw = rng.normal(0, 1, (n, 3))
+    expected = _easymocap_vertices(models, width, poses, betas, rh, th_raw, hands)
+    j0 = rest_pelvis(_layer(str(models), "smplh", "neutral"), betas)  # lbs(..., only_shape=True) joint 0
+    th = th_raw if raw_th else th_raw - j0 + np.einsum("tij,j->ti", Rotation.from_rotvec(rh).as_matrix(), j0)
+    root = tmp_path / f"hodome-legacy-{width}"
     root.mkdir()
-    (root / "SYNTHETIC.md").write_text("SYNTHETIC - a hand-made legacy HODome layout written by tests/sources/test_hodome.py\n")
-    poses = np.concatenate([root_pose, body_pose, hand_part], axis=1)
-    _save(root / "smplh" / "subject07_box.npz", {"betas": np.tile(betas, (n, 1, 1)), "poses": poses[:, None],
-                                                 "Rh": rh[:, None], "Th": th[:, None]})
-    _save(root / "object" / "subject07_box.npz", {"object_R": Rotation.random(n, random_state=4).as_matrix(),
-                                                  "object_T": rng.normal(0, 1, (n, 1, 3)), "mocap_frame_rate": 60})
+    (root / "SYNTHETIC.md").write_text("SYNTHETIC - a legacy HODome layout written by tests/sources/test_hodome.py "
+                                       "as the NeuralDome toolbox's process_all_ground.py lays it out\n")
+    human = {"betas": np.tile(betas, (n, 1, 1)), "poses": poses[:, None], "Rh": rh[:, None], "Th": th[:, None],
+             "model": "smplh", "gender": "neutral", "mocap_frame_rate": 60}
+    if hands is not None:
+        human.update(handl=hands[:, None, :12], handr=hands[:, None, 12:])
+    _save(root / "smplh" / f"{LEGACY_SEQ}.npz", human)
+    obj = {"object_R": Rotation.random(n, random_state=4).as_matrix(), "object_T": rng.normal(0, 1, (n, 1, 3)),
+           "mocap_frame_rate": 60}
+    _save(root / "object" / f"{LEGACY_SEQ}.npz", obj)
     box = trimesh.creation.box(extents=(0.3, 0.2, 0.4))
     box.apply_translation((0.5, -0.2, 0.1))
     (root / "scaned_object" / "box").mkdir(parents=True)
     box.export(root / "scaned_object" / "box" / "box_face1000.obj")
-    return root, expected, betas
+    return root, expected, {**human, **obj, "box": np.asarray(box.vertices)}
 
 
-@pytest.mark.parametrize("pca", [None, 6])
-def test_legacy_smplh_layout(tmp_path, body_models_root, body_models, pca):
-    root, expected, betas = _legacy_release(tmp_path, body_models_root, pca)
-    assert ADAPTER.items(root) == ["smplh/subject07_box.npz"]
-    (seq,) = ADAPTER.read(root, "smplh/subject07_box.npz", body_models)
-    assert (seq.body_model, seq.gender, seq.extra["layout"]) == ("smplh", "neutral", "smplh-legacy")
-    assert seq.extra["hands"] == ("full" if pca is None else f"pca{pca}")
-    np.testing.assert_allclose(seq.betas, betas)
-    layer = _layer(str(body_models_root), "smplh", "neutral")
-    got = body_vertices(layer, seq.frames, seq.betas)
-    err = float(np.abs(got - expected).max())
-    print(f"[hodome] legacy smplh ({seq.extra['hands']}): max vertex error {err * 1e3:.6f} mm")
-    assert err < 1e-6
+def _legacy_errors(seq, models: Path, expected: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
+    """Largest vertex and joint distances (m) of an adapter sequence, posed by smplx (full
+    hands on the flat mean, 16 betas), from the toolbox's vertices and joints."""
+    verts, joints = body_vertices(_layer(str(models), "smplh", "neutral"), seq.frames, seq.betas, joints=True)
+    n_joints = expected[1].shape[1]
+    return (float(np.linalg.norm(verts - expected[0], axis=-1).max()),
+            float(np.linalg.norm(joints[:, :n_joints] - expected[1], axis=-1).max()))
+
+
+@pytest.mark.parametrize("width, handl", [(156, False), (63, True), (63, False), (90, False)])
+def test_legacy_body_matches_the_toolbox(tmp_path, legacy_models, width, handl):
+    """Legacy SMPL-H files as the toolbox writes them pose within 1 mm of the toolbox's
+    EasyMocap model, whichever of its pose layouts the file holds."""
+    root, expected, written = _toolbox_legacy_release(tmp_path, legacy_models, width, handl)
+    assert ADAPTER.items(root) == [f"smplh/{LEGACY_SEQ}.npz"]
+    (seq,) = ADAPTER.read(root, f"smplh/{LEGACY_SEQ}.npz", BodyModels(str(legacy_models)))
+    assert (seq.body_model, seq.gender, seq.extra["layout"], seq.fps) == ("smplh", "neutral", "smplh-legacy", FPS)
+    assert seq.extra["hands"] == {156: "full", 90: "pca12", 63: "pca12" if handl else "mean"}[width]
+    np.testing.assert_allclose(seq.betas, written["betas"][0, 0])
+    vertex_err, joint_err = _legacy_errors(seq, legacy_models, expected)
+    print(f"[hodome] legacy smplh width {width} ({seq.extra['hands']}): vertices {vertex_err * 1e3:.6f} mm, "
+          f"joints {joint_err * 1e3:.6f} mm")
+    assert vertex_err < TOLERANCE_M and joint_err < TOLERANCE_M
+
+
+def test_legacy_translation_is_not_converted_twice(tmp_path, legacy_models):
+    """Guards the double conversion: the released Th is already smplx's transl (the toolbox
+    converted it); converting it again as raw EasyMocap output moves the body by
+    ``R(Rh) J0 - J0`` (centimetres), which the default must not do."""
+    root, expected, _ = _toolbox_legacy_release(tmp_path, legacy_models)
+    again = HODomeAdapter.with_options({"legacy_translation": "easymocap"})
+    (seq,) = again.read(root, f"smplh/{LEGACY_SEQ}.npz", BodyModels(str(legacy_models)))
+    err, _ = _legacy_errors(seq, legacy_models, expected)
+    print(f"[hodome] toolbox file converted a second time: {err * 1e3:.1f} mm off")
+    assert err > 0.01
+
+
+def test_raw_easymocap_translation_option(tmp_path, legacy_models):
+    root, expected, _ = _toolbox_legacy_release(tmp_path, legacy_models, raw_th=True)
+    (default,) = ADAPTER.read(root, f"smplh/{LEGACY_SEQ}.npz", BodyModels(str(legacy_models)))
+    (raw,) = HODomeAdapter.with_options({"legacy_translation": "easymocap"}).read(
+        root, f"smplh/{LEGACY_SEQ}.npz", BodyModels(str(legacy_models)))
+    assert raw.extra["legacy_translation"] == "easymocap"
+    assert _legacy_errors(raw, legacy_models, expected)[0] < TOLERANCE_M
+    assert _legacy_errors(default, legacy_models, expected)[0] > 0.01  # raw Th read as standard is off
+
+
+@pytest.mark.parametrize("width", [66, 78, 165])
+def test_legacy_pose_width_outside_the_toolbox_layouts_is_refused(tmp_path, legacy_models, width):
+    root, _, written = _toolbox_legacy_release(tmp_path, legacy_models)
+    poses = np.zeros((written["poses"].shape[0], 1, width))
+    _save(root / "smplh" / f"{LEGACY_SEQ}.npz", {**{k: written[k] for k in ("betas", "Rh", "Th")}, "poses": poses})
+    with pytest.raises(SourceError) as err:
+        ADAPTER.read(root, f"smplh/{LEGACY_SEQ}.npz", BodyModels(str(legacy_models)))
+    message = str(err.value)
+    assert err.value.field == "poses" and f"{LEGACY_SEQ}.npz" in err.value.path
+    assert all(str(w) in message for w in (156, 63, 90)) and f"found {width}" in message
+
+
+def test_object_rotation_transposed_option(tmp_path, legacy_models):
+    """Downloads made before 30 June 2024 hold object_R transposed; the option reads them back."""
+    root, _, written = _toolbox_legacy_release(tmp_path, legacy_models)
+    item = f"smplh/{LEGACY_SEQ}.npz"
+    (seq,) = ADAPTER.read(root, item, BodyModels(str(legacy_models)))
+    box = written["box"] - written["box"].mean(0)
+    posed = np.einsum("tij,vj->tvi", written["object_R"], box) + written["object_T"]
+    np.testing.assert_allclose(object_vertices(box, seq.frames["object/rotation"], seq.frames["object/translation"]),
+                               posed, atol=1e-9)
+    _save(root / "object" / f"{LEGACY_SEQ}.npz",
+          {"object_R": np.swapaxes(written["object_R"], 1, 2), "object_T": written["object_T"], "mocap_frame_rate": 60})
+    (old,) = HODomeAdapter.with_options({"object_rotation_transposed": True}).read(root, item, BodyModels(str(legacy_models)))
+    assert old.extra["object_rotation_transposed"] is True
+    np.testing.assert_allclose(old.frames["object/rotation"], seq.frames["object/rotation"], atol=1e-9)
 
 
 def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, body_models, release):
-    legacy, _, _ = _legacy_release(tmp_path, body_models_root, None)
+    legacy, _, _ = _toolbox_legacy_release(tmp_path, body_models_root)
     shutil.copytree(release[0] / "smplx", legacy / "smplx")
     both = ADAPTER.items(legacy)
-    assert "smplh/subject07_box.npz" in both and all(i.startswith(("smplx/", "smplh/")) for i in both)
-    assert HODomeAdapter.with_options({"layout": "smplh"}).items(legacy) == ["smplh/subject07_box.npz"]
-    shutil.copy(legacy / "smplh" / "subject07_box.npz", legacy / "smplx" / "subject07_box.npz")
-    assert "smplh/subject07_box.npz" not in ADAPTER.items(legacy)  # auto prefers smplx/
+    assert f"smplh/{LEGACY_SEQ}.npz" in both and all(i.startswith(("smplx/", "smplh/")) for i in both)
+    assert HODomeAdapter.with_options({"layout": "smplh"}).items(legacy) == [f"smplh/{LEGACY_SEQ}.npz"]
+    shutil.copy(legacy / "smplh" / f"{LEGACY_SEQ}.npz", legacy / "smplx" / f"{LEGACY_SEQ}.npz")
+    assert f"smplh/{LEGACY_SEQ}.npz" not in ADAPTER.items(legacy)  # auto prefers smplx/
 
 
 # ------------------------------------------------------------------ bad input
