@@ -3,10 +3,11 @@ within 10 cm of that joint in every frame: on the shards of the fixture `dvc rep
 (marked fixture_build; skipped until that build exists) and, in the normal run, on the
 session's synthetic models at rest and in random poses.
 
-Guards the packaged synthetic marker sets of old: picked on another machine's synthetic
-surfaces, they put shoulder markers 0.57 m from the shoulder joint, wrists 0.11 m and heels
-0.17 m on a second machine while the fixture build still exited 0. Run with ``-s`` to see
-the figures.
+Guards the packaged synthetic marker sets of old, picked on another machine's synthetic
+surfaces: on a second machine they put shoulder markers 0.57 m from the shoulder joint,
+wrists 0.11 m and heels 0.17 m while the fixture build still exited 0; on this one (the
+models test with those files, 0cf0f73) shoulders 0.66 m, wrists 0.13 m, heels 0.15 m
+(SMPL-H). Run with ``-s`` to see the figures.
 """
 
 from __future__ import annotations

@@ -253,7 +253,7 @@ def test_marker_files_agree(body_models_root, surfaces):
     """The sets written with the models are the procedure's ids on the surfaces of this very
     run. Guards the packaged sets of old: picked on another machine's surfaces (mesh booleans
     differ in the last bits between machines), 65 of their 77 SMPL-H ids were other vertices
-    here, up to 0.57 m from their places."""
+    here, shoulder markers 0.66 m from the shoulder joint (tests/stages/test_fixture_markers.py)."""
     sets = {name: load_marker_set(name, body_models_root) for name in (*PACKAGED_MARKER_SETS, *SYNTHETIC_SETS)}
     for name, m in sets.items():
         assert m.names == sets["smplh"].names, name
