@@ -14,7 +14,7 @@ import typer
 
 from pipeline.body.correspond import correspond, correspondence_error, load_correspondence
 from pipeline.body.marker_sets import load_marker_set
-from pipeline.body.models import BodyModelError, body_layer
+from pipeline.body.models import BodyModelError, body_layer, check_body_models
 from pipeline.body.skinning import SubsetSkinner
 from pipeline.exec.stage_loop import (
     SequenceResult,
@@ -139,11 +139,10 @@ def markers(
     config = derived_config(params, reader, objects)
     # every (family, gender) the clips use, up front: a missing model stops the stage once
     used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
-    for family, gender in sorted(set(used)):
-        try:
-            body_layer(params.body_models.root, family, gender)
-        except BodyModelError as err:
-            fail(str(err))
+    try:
+        check_body_models(params.body_models.root, used)
+    except BodyModelError as err:
+        fail(str(err))
     try:
         writer = run_sequence_stage(
             stage="markers", source=source, in_dir=src, out_dir=out, worker=markers_worker,

@@ -16,6 +16,7 @@ import hashlib
 import os
 import tempfile
 import zipfile
+from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,45 @@ def find_model_file(root: str | os.PathLike, family: str, gender: str) -> Path:
         f"{', '.join(str(c.relative_to(root)) for c in candidates)}. Put the model files there "
         f"(smplx package layout) or set body_models.root in params.yaml."
     )
+
+
+LAYOUT = ("smplx/SMPLX_{NEUTRAL,MALE,FEMALE}.npz (or .pkl), smplh/SMPLH_{NEUTRAL,MALE,FEMALE}.pkl "
+          "(or .npz) or smplh/{neutral,male,female}/model.npz (AMASS)")
+
+
+def check_body_models(root: str | os.PathLike, needs: Iterable[tuple[str, str]] | None = None) -> None:
+    """Stop a stage before any per-item work when its body models are not there.
+
+    ``needs``: the (family, gender) pairs the stage uses, each built as an smplx layer
+    (a missing, unreadable or wrong-family file is a `BodyModelError` naming it);
+    None: the stage does not know them yet (ingest reads them from the items), so every
+    model file under ``root`` is read and checked (`load_model_data`, cheaper than a
+    layer) and at least one must exist. ``root`` not a folder, or none found, is a
+    `BodyModelError` naming the folder, the files expected there and what to do.
+    """
+    root = Path(root)
+    todo = "Put the SMPL-H / SMPL-X files there or set body_models.root in params.yaml"
+    if not root.is_dir():
+        raise BodyModelError(f"body_models.root {root}: no such folder; expected the smplx layout there: "
+                             f"{LAYOUT}. {todo} (the SYNTHETIC build writes them: `interact synth-bodies`).")
+    if needs is None:
+        present = [(f, g) for f in sorted(FAMILIES) for g in GENDERS if _present(root, f, g)]
+        if not present:
+            raise BodyModelError(f"body_models.root {root}: no body model file found; expected the smplx "
+                                 f"layout: {LAYOUT}. {todo}.")
+        for family, gender in present:
+            load_model_data(root, family, gender)
+        return
+    for family, gender in sorted(set(needs)):
+        body_layer(root, family, gender)
+
+
+def _present(root: Path, family: str, gender: str) -> bool:
+    try:
+        find_model_file(root, family, gender)
+    except BodyModelError:
+        return False
+    return True
 
 
 @lru_cache(maxsize=16)
