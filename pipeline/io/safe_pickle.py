@@ -11,11 +11,17 @@ objects and the joint regressor as a scipy.sparse matrix. With ``body_model=True
 globals are answered by inert stand-ins that only record the pickled state, and the
 result holds plain numpy arrays in their place (a chumpy array's ``x``, the sparse
 matrix densified); chumpy is never imported and nothing of scipy is called.
+
+joblib files (OMOMO) hold each array as a ``NumpyArrayWrapper`` followed by its data in the
+stream. The arrays are read here, not by joblib: an object array is a nested pickle, and
+joblib < 1.6 reads it with a plain ``pickle.load`` that no ``find_class`` restricts. joblib
+is used only to open a compressed file; what it unpickles never depends on its version.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import os
 import pickle
 import zipfile
@@ -23,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from joblib import numpy_pickle
+from joblib.numpy_pickle_utils import _validate_fileobject_and_memmap
 
 ALLOWED_GLOBALS = frozenset(
     {
@@ -35,19 +41,20 @@ ALLOWED_GLOBALS = frozenset(
         ("numpy", "dtype"),
         ("numpy.core.numeric", "_frombuffer"),
         ("numpy._core.numeric", "_frombuffer"),
-        ("joblib.numpy_pickle", "NumpyArrayWrapper"),
         ("collections", "OrderedDict"),
         ("builtins", "set"),
         ("builtins", "frozenset"),
         ("builtins", "slice"),
         ("builtins", "complex"),
         ("builtins", "bytearray"),
+        ("builtins", "bytes"),
         ("__builtin__", "set"),  # the same builtins as spelled by protocol <= 2 pickles
         ("__builtin__", "frozenset"),
         ("__builtin__", "slice"),
         ("__builtin__", "complex"),
         ("__builtin__", "bytearray"),
-        ("_codecs", "encode"),  # how protocol-2 pickles spell bytes
+        ("__builtin__", "bytes"),  # protocol-2 pickles spell empty bytes (an empty array's data) so
+        ("_codecs", "encode"),  # and other bytes so
         ("copy_reg", "_reconstructor"),
     }
 )
@@ -90,21 +97,83 @@ def _stand_in(module: str, name: str) -> type:
     return type(name, (_PickledState,), {"source": f"{module}.{name}"})
 
 
-class _RestrictedUnpickler(numpy_pickle.NumpyUnpickler):
-    """joblib's unpickler (reads plain pickles and joblib's array wrappers) with an allowlist."""
+# joblib's placeholder for an array whose data follows it in the stream (joblib/numpy_pickle.py)
+JOBLIB_ARRAY = ("joblib.numpy_pickle", "NumpyArrayWrapper")
+READ_CHUNK = 1 << 24  # bytes per read of an array's data (decompressors handle any size)
 
-    def __init__(self, path: str, fobj, body_model: bool = False):
-        super().__init__(path, fobj, ensure_native_byte_order=True)
-        self.encoding = "latin1"  # py2-era pickles store numpy buffers as latin-1 str
-        self.body_model = body_model
+
+class _JoblibArray(_PickledState):
+    """joblib's ``NumpyArrayWrapper`` as pickled: its state (dtype, shape, order, ...) only."""
+
+    source = ".".join(JOBLIB_ARRAY)
+
+
+class _RestrictedUnpickler(pickle._Unpickler):
+    """The pure-Python unpickler (its BUILD opcode can be hooked, as joblib's own does) with an
+    allowlist; it also reads the arrays of joblib files (see `_read_joblib_array`)."""
+
+    dispatch = pickle._Unpickler.dispatch.copy()
+
+    def __init__(self, where: str, fobj, body_model: bool = False):
+        super().__init__(fobj, encoding="latin1")  # py2-era pickles store numpy buffers as latin-1 str
+        self.where, self.fobj, self.body_model = where, fobj, body_model
 
     def find_class(self, module: str, name: str):
         if self.body_model and (module.split(".")[0] == "chumpy" or (module, name) in SPARSE_GLOBALS):
             return _stand_in(module, name)
-        _checked(self.filename, module, name)
+        if (module, name) == JOBLIB_ARRAY:
+            return _JoblibArray
+        _checked(self.where, module, name)
         if module == "copy_reg":
             module = "copyreg"
         return super().find_class(module, name)
+
+    def load_build(self):
+        pickle._Unpickler.load_build(self)
+        if isinstance(self.stack[-1], _JoblibArray):
+            wrapper = self.stack.pop()
+            self.stack.append(_read_joblib_array(self.where, wrapper.state, self.fobj, self.body_model))
+
+    dispatch[pickle.BUILD[0]] = load_build
+
+
+def _read_exact(fobj, size: int, where: str) -> bytearray:
+    """``size`` bytes of ``fobj``, read in chunks, so a shape larger than the file allocates
+    no more than the file holds."""
+    data = bytearray()
+    while len(data) < size:
+        chunk = fobj.read(min(READ_CHUNK, size - len(data)))
+        if not chunk:
+            raise pickle.UnpicklingError(f"{where}: file ends inside an array's data "
+                                         f"({len(data)} of {size} bytes)")
+        data += chunk
+    return data
+
+
+def _read_joblib_array(where: str, state: dict, fobj, body_model: bool) -> np.ndarray:
+    """The array that follows a joblib ``NumpyArrayWrapper`` in ``fobj``, laid out as joblib
+    writes it (``NumpyArrayWrapper.write_array``, joblib/numpy_pickle.py): an object array as a
+    nested pickle, read here with the restricted unpickler; any other array as a padding-length
+    byte and that many padding bytes (when ``numpy_array_alignment_bytes`` is set, joblib >= 1.2
+    on uncompressed files), then its raw data in ``order``. Returned in native byte order."""
+    dtype, shape, order = state.get("dtype"), state.get("shape"), state.get("order", "C")
+    if (not isinstance(dtype, np.dtype) or order not in ("C", "F") or not isinstance(shape, tuple)
+            or not all(isinstance(n, int | np.integer) and not isinstance(n, bool) and n >= 0 for n in shape)):
+        raise pickle.UnpicklingError(
+            f"{where}: joblib array with dtype {dtype!r}, shape {shape!r}, order {order!r}: "
+            f"expected a numpy dtype, a tuple of sizes and 'C' or 'F'"
+        )
+    if dtype.hasobject:
+        array = _RestrictedUnpickler(where, fobj, body_model).load()
+        if not isinstance(array, np.ndarray):
+            raise pickle.UnpicklingError(f"{where}: joblib object array holds a {type(array).__name__}")
+        return array
+    if state.get("numpy_array_alignment_bytes") is not None:
+        _read_exact(fobj, _read_exact(fobj, 1, where)[0], where)
+    count = math.prod(int(n) for n in shape)
+    array = np.frombuffer(_read_exact(fobj, count * dtype.itemsize, where), dtype=dtype, count=count)
+    array = array.reshape(shape[::-1]).T if order == "F" else array.reshape(shape)
+    return array if dtype.isnative else array.astype(dtype.newbyteorder("="))
 
 
 def _as_array(path: Path, obj: _PickledState) -> np.ndarray:
@@ -150,13 +219,18 @@ def load_pickle(path: str | os.PathLike, body_model: bool = False) -> Any:
     """
     path = Path(path)
     with open(path, "rb") as f:
-        with numpy_pickle._validate_fileobject_and_memmap(f, str(path), None) as (fobj, _):
+        with _validate_fileobject_and_memmap(f, str(path), None) as (fobj, _):
+            if isinstance(fobj, str):  # joblib's answer for its < 0.10 format (arrays in side files)
+                raise pickle.UnpicklingError(f"{path}: a joblib < 0.10 file, which is not read: "
+                                             f"load and dump it again with a current joblib")
             try:
                 value = _RestrictedUnpickler(str(path), fobj, body_model=body_model).load()
             except UnsafePickleError:
                 raise
-            except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError) as exc:
-                raise pickle.UnpicklingError(f"{path}: corrupt or truncated pickle ({exc})") from exc
+            except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError, KeyError,
+                    AttributeError, ImportError, MemoryError) as exc:
+                raise pickle.UnpicklingError(f"{path}: corrupt or truncated pickle "
+                                             f"({type(exc).__name__}: {exc})") from exc
     return _resolve(path, value) if body_model else value
 
 

@@ -1,21 +1,29 @@
 from __future__ import annotations
 
+import json
 import os
 import pickle
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
 
 import joblib
 import numpy as np
 import pytest
+from packaging.version import Version
 
 from pipeline.io.safe_pickle import UnsafePickleError, load_npz, load_pickle
-
-
-class _Payload:
-    def __init__(self, marker: str):
-        self.marker = marker
-
-    def __reduce__(self):
-        return (os.system, (f"touch {self.marker}",))
+from tests.io.crafted_files import (
+    CRAFTED,
+    LEGITIMATE,
+    Payload,
+    crafted_files,
+    legitimate_files,
+    load,
+    same,
+)
 
 
 def test_arrays_dicts_and_joblib_load(tmp_path):
@@ -31,23 +39,22 @@ def test_arrays_dicts_and_joblib_load(tmp_path):
     assert load_pickle(tmp_path / "x.pkl")["c"] == (1, "x")
 
 
-@pytest.mark.parametrize("kind", ["pkl", "joblib", "npz"])
-def test_malicious_payload_is_refused_and_never_runs(tmp_path, kind):
+@pytest.mark.parametrize("name", CRAFTED)
+def test_malicious_payload_is_refused_and_never_runs(tmp_path, name):
+    """Guards issue 11 (2): an object array inside a joblib file was unpickled by joblib < 1.6
+    with a plain ``pickle.load`` and ran its payload (see the lowest-versions test below)."""
     marker = tmp_path / "pwned"
-    path = tmp_path / f"evil.{kind}"
-    if kind == "pkl":
-        path.write_bytes(pickle.dumps({"x": _Payload(str(marker))}))
-        load = load_pickle
-    elif kind == "joblib":
-        joblib.dump({"x": _Payload(str(marker))}, path)
-        load = load_pickle
-    else:
-        np.savez(path, body=np.array([_Payload(str(marker))], dtype=object))
-        load = load_npz
+    path, body_model = crafted_files(tmp_path, marker)[name]
     with pytest.raises(UnsafePickleError, match=r"refused to unpickle global '(posix|os)\.system'") as err:
-        load(path)
+        load(path, body_model)
     assert str(path) in str(err.value)
     assert not marker.exists()
+
+
+@pytest.mark.parametrize("name", LEGITIMATE)
+def test_legitimate_files_load_as_written(tmp_path, name):
+    path, value = legitimate_files(tmp_path)[name]
+    assert same(load(path), value)
 
 
 def test_truncated_and_not_an_archive(tmp_path):
@@ -82,7 +89,63 @@ def test_chumpy_arrays_only_in_body_model_mode(tmp_path):
 def test_body_model_mode_still_refuses_other_globals(tmp_path):
     marker = tmp_path / "pwned"
     path = tmp_path / "evil.pkl"
-    path.write_bytes(pickle.dumps({"v_template": _Payload(str(marker))}, protocol=2))
+    path.write_bytes(pickle.dumps({"v_template": Payload(str(marker))}, protocol=2))
     with pytest.raises(UnsafePickleError, match=r"'(posix|os)\.system'"):
         load_pickle(path, body_model=True)
     assert not marker.exists()
+
+
+REPO = Path(__file__).resolve().parents[2]
+# what pip prints when it cannot reach an index (as opposed to a version it cannot find)
+UNREACHABLE = ("NewConnectionError", "Failed to establish a new connection", "Network is unreachable",
+               "Temporary failure in name resolution", "ConnectTimeout", "ProxyError", "SSLError")
+
+
+def _lowest_allowed(name: str) -> str:
+    """The ``>=`` bound of ``name`` in pyproject's dependencies (the lowest version it allows)."""
+    deps = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["dependencies"]
+    (spec,) = [d for d in deps if re.match(rf"{name}\b", d)]
+    found = re.search(r">=\s*([0-9][0-9.]*)", spec)
+    assert found, f"pyproject's {spec!r} names no lowest version"
+    return found.group(1)
+
+
+@pytest.mark.parametrize("libraries", [
+    pytest.param(("joblib",), id="joblib"),  # about 4 s: a small wheel
+    pytest.param(("joblib", "numpy"), id="joblib+numpy", marks=pytest.mark.slow),  # about 10 s
+])
+def test_crafted_files_run_nothing_under_the_lowest_allowed_versions(tmp_path, libraries):
+    """Guards issue 11 (2): under joblib 1.5.0 (allowed by pyproject's ``joblib>=1.3``), an
+    object array in a joblib file was read with a plain ``pickle.load`` and a crafted OMOMO
+    file ran its payload. The lowest versions pyproject allows are installed into a temporary
+    target; a subprocess with it first on PYTHONPATH writes the files with them and loads them."""
+    pins = {name: _lowest_allowed(name) for name in libraries}
+    target = tmp_path / "site"
+    pip = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--only-binary", ":all:",
+         "--retries", "1", "--timeout", "30", "--target", str(target),
+         *(f"{name}=={version}" for name, version in pins.items())],
+        capture_output=True, text=True, timeout=600,
+    )
+    if pip.returncode != 0:
+        if any(s in pip.stderr for s in UNREACHABLE):
+            pytest.skip(f"pip cannot reach the package index to install {pins} into a temporary "
+                        f"target: {pip.stderr.strip().splitlines()[-1]}")
+        pytest.fail(f"pip install {pins} failed:\n{pip.stderr}")
+    paths = [str(target), str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])]
+    run = subprocess.run(
+        [sys.executable, str(REPO / "tests" / "io" / "crafted_files.py"), str(tmp_path / "files")],
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(paths)}, cwd=tmp_path,
+        capture_output=True, text=True, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    for name, version in pins.items():  # the subprocess ran the versions installed for it
+        assert Version(report[name]["version"]) == Version(version), report[name]
+        assert Path(report[name]["file"]).is_relative_to(target), report[name]
+    assert not report["marker_created"], report["crafted"]
+    for name in CRAFTED:
+        outcome = report["crafted"][name]
+        assert outcome["refused"], (name, outcome)
+        assert outcome["global"] in ("posix.system", "os.system") and outcome["file"] in outcome["error"]
+    assert report["legitimate"] == dict.fromkeys(LEGITIMATE, "same")
