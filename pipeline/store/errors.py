@@ -6,6 +6,7 @@ Each error keeps its constructor arguments so that it crosses a process pool int
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 
 
@@ -46,11 +47,18 @@ class NothingWritten(StageRefused):
         head = f"{self.stage} {self.source}: {self.n_input} in, 0 out, {self.n_rejected} rejected"
         if not self.n_input:
             return f"{head}: the input holds no items; nothing written to {self.out}"
-        reason, count = self.reasons.most_common(1)[0] if self.reasons else ("(no reason recorded)", 0)
-        others = len(self.reasons) - 1
-        more = f"; {others} other reason{'s' * (others != 1)}" if others > 0 else ""
+        kinds: Counter = Counter()
+        example: dict[str, str] = {}
+        for reason, count in self.reasons.items():  # the same reason for other items or sizes
+            kind = re.sub(r"\d+(\.\d+)?", "#", reason)
+            kinds[kind] += count
+            example.setdefault(kind, reason)
+        kind, count = kinds.most_common(1)[0] if kinds else ("", 0)
+        others = len(kinds) - 1
+        more = f"; {others} other kind{'s' * (others != 1)} of reason" if others > 0 else ""
         return (f"{head}: every input item was rejected, nothing written to {self.out} (a previous "
-                f"output there is kept). Most common reason ({count} of {self.n_rejected}): {reason}{more}")
+                f"output there is kept). Most common reason ({count} of {self.n_rejected}), e.g.: "
+                f"{example.get(kind, '(none recorded)')}{more}")
 
 
 class ShardIntegrityError(StageRefused):

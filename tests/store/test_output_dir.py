@@ -134,13 +134,13 @@ def test_every_item_rejected_commits_nothing_and_names_the_common_reason(tmp_pat
     before = digest(out)
     with pytest.raises(NothingWritten) as err, StageWriter(out, "ingest", "grab", synthetic=True) as w:
         w.n_input = 4
-        for i in range(3):
-            w.reject(f"grab/s{i}", "body model not found: models/smplx/SMPLX_MALE.npz")
+        for i in range(3):  # the same reason, naming another file each time
+            w.reject(f"grab/s{i}", f"body model not found: models/s{i}/SMPLX_MALE.npz")
         w.reject("grab/s3", "missing key 'body'")
     e = err.value
     assert e.n_input == e.n_out + e.n_rejected == 4
     assert "4 in, 0 out, 4 rejected" in str(e)
-    assert "Most common reason (3 of 4): body model not found" in str(e) and "1 other reason" in str(e)
+    assert "Most common reason (3 of 4), e.g.: body model not found" in str(e) and "1 other kind" in str(e)
     assert digest(out) == before  # the previous output is kept
     assert sorted(p.name for p in out.parent.iterdir()) == ["grab"]  # no temporary folder left
     survivors = tmp_path / "partial"
