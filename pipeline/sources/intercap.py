@@ -179,7 +179,7 @@ class InterCapAdapter:
         return _template(str(root), obj_id, self.options.templates, self.options.template_tolerance_m,
                          tuple((str(p), *file_version(p)) for p in files))
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
         """Centred templates of the objects with at least one first-frame mesh; ``notes``
         hold the template's file and how far the other segments' first-frame meshes lie
         from it (``template_spread_m``: the largest gap; unreadable segments are counted,
@@ -191,9 +191,11 @@ class InterCapAdapter:
                 continue
             try:
                 template = self.template(root, obj_id)
-            except SourceError:
+            except SourceError as err:
                 if self.options.templates is not None:
                     raise  # a template folder of your own that fails its check stops the stage
+                if failed is not None:
+                    failed[OBJECTS[obj_id]] = err
                 continue  # no usable first-frame mesh: each segment's read rejects it, saying so
             gaps, unread = {}, 0
             for seg in segments:
@@ -343,14 +345,18 @@ def _stacked(values: list) -> Any:
 
 
 def frames_of(path: Path, name: str, value: Any, width: int, n_frames: int = -1) -> np.ndarray:
-    """A per-frame field as (T, width): accepts (T, width), (T, 1, width), (T, width/3, 3) and
-    a list of T arrays (how ``ob_pose`` / ``ob_trans`` are stored)."""
+    """A per-frame field as (T, width): accepts (T, width), (T, 1, width), (T, width/3, 3), a
+    list of T arrays (how ``ob_pose`` / ``ob_trans`` are stored) and, with ``n_frames``
+    given, (1, T * width): InterCap's fitting stores the VPoser-decoded ``body_pose`` so
+    (``.view(1, -1)``), and InterAct's processing reads it with ``reshape(-1, 63)``."""
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         raise SourceError(path, name, f"a numeric (T, {width}) array", type(value).__name__) from None
     if arr.ndim >= 2 and int(np.prod(arr.shape[1:])) == width:
         arr = arr.reshape(arr.shape[0], width)
+    elif n_frames > 1 and arr.shape == (1, n_frames * width):
+        arr = arr.reshape(n_frames, width)
     return check_array(path, name, arr, (n_frames, width))
 
 
