@@ -26,7 +26,7 @@ from pipeline.exec.stage_loop import (
 )
 from pipeline.features.clip import body_shape, clip_layer
 from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
-from pipeline.motion.clips import annotated_cuts, even_cuts
+from pipeline.motion.clips import annotated_cuts, even_cuts, official_clip_name
 from pipeline.store import StageReader, StageRefused
 from pipeline.text.annotations import read_path
 from stages.common import (
@@ -96,6 +96,8 @@ def align_worker(task: SequenceTask) -> SequenceResult:
         clip["time"] = clip["time"] - clip["time"][0]
         clip_row = {**row, "seq_id": clip_id, "sequence": task.seq_id, "n_frames": b - a,
                     "clip_start": a, "clip_stop": b, "segment": segment,
+                    # the clip's name in the official InterAct release (its texts and split lists)
+                    "official_name": official_clip_name(task.seq_id.split("/", 1)[-1], a, row["source"]),
                     "tilt_deg": how.tilt_deg, "ground_offset": how.ground_offset,
                     "ground_setup": setup_key(row) if ground is not None else "",
                     "ground_sequences": int(ground["sequences"]) if ground is not None else 0,

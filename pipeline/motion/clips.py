@@ -1,8 +1,13 @@
-"""Cut a sequence into clips: at user segment annotations, or evenly.
+"""Cut a sequence into clips: at user segment annotations, or evenly; and the name the
+official InterAct release gives a clip.
 
 Without annotations a sequence of n frames becomes k equal clips with k the smallest count
 that keeps every clip at most ``max_frames`` and the average near ``target_frames``.
 With annotations each annotated frame range becomes one clip, whatever its length.
+
+InterAct cuts a sequence at its annotated segments too, and names each piece after the
+segment's first frame (see `official_clip_name`), so a clip cut here at the same segment
+has InterAct's name and InterAct's per-clip texts and split lists name it.
 """
 
 from __future__ import annotations
@@ -43,3 +48,25 @@ def annotated_cuts(segments: Sequence[tuple[float, float, str]], n_frames: int, 
         for cut in segment_cuts([(round(start * fps), round(end * fps))], n_frames):
             out.setdefault(cut, label)
     return [(a, b, out[(a, b)]) for a, b in sorted(out)]
+
+
+# Sources whose InterAct clips are whole sequences, named as the sequence
+# (wzyabcas/InterAct process/process_text_omomo.py moves each sequence as it is).
+WHOLE_SEQUENCE_SOURCES = ("omomo",)
+
+
+def official_clip_name(sequence: str, start: int, source: str = "") -> str:
+    """InterAct's name of the clip of ``sequence`` (its native name) that starts at 30 fps
+    frame ``start``: ``<sequence>_<start>``.
+
+    From wzyabcas/InterAct ``process/process_text.py``: each annotated segment
+    ``text#start#end`` becomes ``sequence_seg_name = sequence_name + '_{}'.format(text_start_frame)``,
+    the segment's first frame in the processed 30 fps sequence (CHAIRS indices are
+    multiplied by 3 there to reach 30 fps); its published ``test_seq.txt`` names clips so
+    (``Date07_Sub08_backpack_hand_812``, ``Sub01_Object02_Seg_1_skateboard_380``). The
+    suffix is that start frame, not a running index. OMOMO clips keep the sequence's name
+    (`WHOLE_SEQUENCE_SOURCES`).
+    """
+    if source in WHOLE_SEQUENCE_SOURCES:
+        return sequence
+    return f"{sequence}_{int(start)}"

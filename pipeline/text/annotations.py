@@ -6,13 +6,16 @@ Times are seconds from the start of the sequence (or clip) the file belongs to;
 not a number, ``end < start``, a range outside the sequence when its duration is given,
 empty text) becomes an `AnnotationIssue` naming the file and line, and is skipped. Every
 other line becomes a `TextRecord` whose text is the line's text field byte for byte; only
-the line ending (``\\n`` or ``\\r\\n``) is removed.
+the line ending (``\\n``, ``\\r\\n`` or a lone ``\\r``) is removed. InterAct's per-clip
+``text.txt`` files end their lines with a lone ``\\r`` (``process/process_text.py`` writes
+``'%s#%s#%s#%s\\r'`` per text; its loader reads them in universal-newline mode).
 """
 
 from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +25,8 @@ FORMATS = ("interact", "humanml3d")
 SUFFIX_FORMATS = {".csv": "interact", ".txt": "humanml3d"}
 # Fields after the text: InterAct start, end; HumanML3D tokens, start, end.
 _TRAILING_FIELDS = {"interact": 2, "humanml3d": 3}
+# Line endings: \n, \r\n, and the lone \r of InterAct's text.txt files.
+_LINE_END = re.compile(r"\r\n|\n|\r")
 # One frame at 30 fps: annotation times are rounded by hand.
 DEFAULT_TOLERANCE = 1.0 / 30.0
 
@@ -69,16 +74,17 @@ class Annotations:
 
 
 def split_lines(raw: bytes, file: str) -> tuple[list[str], list[AnnotationIssue]]:
-    """Lines of a UTF-8 file without their endings; a final newline ends the last line."""
+    """Lines of a UTF-8 file without their endings (``\\n``, ``\\r\\n``, ``\\r``); a final
+    line ending ends the last line."""
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        line = raw[: err.start].count(b"\n") + 1
+        line = len(_LINE_END.split(raw[: err.start].decode("utf-8")))
         return [], [AnnotationIssue(file, line, f"not UTF-8 text ({err.reason} at byte {err.start})")]
-    lines = text.split("\n")
+    lines = _LINE_END.split(text)
     if lines and lines[-1] == "":
         lines.pop()
-    return [ln[:-1] if ln.endswith("\r") else ln for ln in lines], []
+    return lines, []
 
 
 def parse_tokens(field_text: str) -> tuple[tuple[str, str], ...]:
@@ -157,8 +163,8 @@ def read_file(path: str | os.PathLike, fmt: str, duration: float | None = None,
 
 
 def clip_name(path: str | os.PathLike) -> str:
-    """The clip a HumanML3D-style file annotates: its name without ``.txt``
-    (``<sequence>_<clip index>``)."""
+    """The clip a HumanML3D-style file annotates: its name without ``.txt`` (InterAct's
+    per-clip files: ``<sequence>_<first frame>``, `pipeline.motion.clips.official_clip_name`)."""
     return Path(path).stem
 
 

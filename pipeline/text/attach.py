@@ -16,7 +16,11 @@ Annotation files map to clips so: a line with a time range attaches to the clip 
 ``segment`` names it (or, failing that, the clip of the file's sequence cut at the same
 frames, within one frame); a whole-sequence line (``0.0#0.0``) attaches to the clip whose
 native name is the file's stem, else to every clip of the sequence whose native name is the
-stem. A line that reaches no clip is an `AnnotationIssue`, never dropped silently.
+stem, else to the clips whose ``official_name`` (align's column: the clip's name in the
+official InterAct release, ``<sequence>_<first frame>``, see
+`pipeline.motion.clips.official_clip_name`) is the stem - so InterAct's per-clip text files
+attach without renaming. A line that reaches no clip is an `AnnotationIssue`, never dropped
+silently.
 """
 
 from __future__ import annotations
@@ -110,6 +114,10 @@ def user_texts(rows: Sequence[Mapping[str, Any]], annotations: Annotations, form
             by_segment[(_norm(seg[0]), seg[1])].append(r["seq_id"])
             by_name_line[(Path(seg[0]).name, seg[1])].append(r["seq_id"])
     clip_by_name = {native_name(r["seq_id"]): r["seq_id"] for r in captured}
+    clips_by_official: dict[str, list[str]] = defaultdict(list)
+    for r in captured:
+        if r.get("official_name"):
+            clips_by_official[str(r["official_name"])].append(r["seq_id"])
     clips_of_seq: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
     for r in captured:
         clips_of_seq[native_name(str(r.get("sequence") or r["seq_id"]))].append(r)
@@ -121,7 +129,8 @@ def user_texts(rows: Sequence[Mapping[str, Any]], annotations: Annotations, form
     for rec in annotations.records:
         fmt = formats.get(rec.file, "interact")
         stem = Path(rec.file).stem
-        targets = _targets(rec, stem, fps, by_segment, by_name_line, unique_names, clip_by_name, clips_of_seq)
+        targets = _targets(rec, stem, fps, by_segment, by_name_line, unique_names, clip_by_name, clips_of_seq,
+                           clips_by_official)
         if isinstance(targets, str):
             issues.append(AnnotationIssue(rec.file, rec.line, targets))
             continue
@@ -131,7 +140,7 @@ def user_texts(rows: Sequence[Mapping[str, Any]], annotations: Annotations, form
 
 
 def _targets(rec: TextRecord, stem: str, fps: float, by_segment, by_name_line, unique_names, clip_by_name,
-             clips_of_seq) -> list[str] | str:
+             clips_of_seq, clips_by_official) -> list[str] | str:
     """The clips a record attaches to, or why it attaches to none."""
     seq_clips = clips_of_seq.get(stem, [])
     if rec.whole:
@@ -139,7 +148,10 @@ def _targets(rec: TextRecord, stem: str, fps: float, by_segment, by_name_line, u
             return [clip_by_name[stem]]
         if seq_clips:
             return sorted(r["seq_id"] for r in seq_clips)
-        return f"whole-sequence text: file name {stem!r} names no clip or sequence of this source"
+        if stem in clips_by_official:
+            return sorted(clips_by_official[stem])
+        return (f"whole-sequence text: file name {stem!r} names no clip or sequence of this source "
+                "(nor the official InterAct name <sequence>_<first frame> of a clip cut here)")
     hit = by_segment.get((_norm(rec.file), rec.line))
     if not hit and Path(rec.file).name in unique_names:
         hit = by_name_line.get((Path(rec.file).name, rec.line))

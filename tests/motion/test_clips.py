@@ -26,3 +26,13 @@ def test_annotated_cuts_one_clip_per_range():
                 (4.0, 4.01, "a.csv:5")]
     # paraphrases on the same range give one clip (first line); past the end is clipped
     assert annotated_cuts(segments, 100, 30.0) == [(0, 15, "a.csv:3"), (30, 60, "a.csv:1"), (90, 100, "a.csv:4")]
+
+
+def test_official_clip_name_is_sequence_and_first_frame():
+    """InterAct's process_text.py names a segment's clip ``<sequence>_<start frame>``, as its
+    published test_seq.txt lists them; OMOMO's clips are whole sequences under their name."""
+    from pipeline.motion.clips import official_clip_name
+
+    assert official_clip_name("Sub01_Object02_Seg_1_skateboard", 380, "intercap") == "Sub01_Object02_Seg_1_skateboard_380"
+    assert official_clip_name("Date07_Sub08_backpack_hand", 812, "behave") == "Date07_Sub08_backpack_hand_812"
+    assert official_clip_name("sub16_plasticbox_021", 300, "omomo") == "sub16_plasticbox_021"

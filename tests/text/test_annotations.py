@@ -144,3 +144,21 @@ def test_read_path_merges_both_formats_by_clip_name(tmp_path: Path):
     assert list(got) == ["Date01_Sub01_box"]
     assert [r.text for r in got["Date01_Sub01_box"].records] == ["A person lifts the box.", "A person holds the box."]
     assert [(Path(i.file).suffix, i.line) for i in got["Date01_Sub01_box"].issues] == [(".txt", 2)]
+
+
+def _interact_text_txt(texts: list[str]) -> bytes:
+    """A per-clip ``text.txt`` as InterAct's process/process_text.py writes it: one
+    ``'%s#%s#%s#%s\\r' % (text, tokens, 0.0, 0.0)`` per text, the whole ``.strip()``-ped."""
+    content = "".join(f"{t}#a/DET person/NOUN#{0.0}#{0.0}\r" for t in texts)
+    return content.strip().encode("utf-8")
+
+
+def test_interact_text_files_with_lone_cr_line_ends(tmp_path: Path):
+    """Guards: lines were split at \\n only, so InterAct's three \\r-ended texts came back as
+    one record whose text held the other two lines."""
+    texts = ["A person lifts the suitcase.", "Someone raises a suitcase.", "A person lifts a case."]
+    path = tmp_path / "Sub01_Object01_Seg_0_suitcase_0.txt"
+    path.write_bytes(_interact_text_txt(texts))
+    got = read_file(path, "humanml3d")
+    assert [r.text for r in got.records] == texts and not got.issues and got.n_lines == 3
+    assert [r.line for r in got.records] == [1, 2, 3] and all(r.whole for r in got.records)

@@ -96,3 +96,31 @@ def test_synthetic_texts_matched_by_native_file(tmp_path: Path):
 def test_parse_segment():
     assert parse_segment("/a/b:c.csv:12") == ("/a/b:c.csv", 12)
     assert parse_segment("") is None and parse_segment("file.csv") is None
+
+
+def test_interact_per_clip_file_attaches_by_official_name(tmp_path: Path):
+    """InterAct names a clip ``<sequence>_<first frame>`` (official_clip_name, which align
+    writes as ``official_name``); its per-clip text file attaches to that clip even where our
+    clip id differs (two clips start at frame 120 here, so ours carry the stop frame too),
+    and to no other clip of the sequence. Guards: without the official name such a file
+    attached nowhere ("names no clip or sequence")."""
+    from pipeline.motion.clips import official_clip_name
+
+    seq = "intercap/Sub01_Object01_Seg_0_suitcase"
+    native = seq.split("/", 1)[1]
+    rows = [clip(f"{seq}_{a}_{b}", a, b, sequence=seq, official_name=official_clip_name(native, a, "intercap"))
+            for a, b in ((0, 120), (120, 260), (120, 300))]
+    rows.append(clip(f"{seq}_300", 300, 420, sequence=seq, official_name=official_clip_name(native, 300, "intercap")))
+    folder = tmp_path / "texts"
+    folder.mkdir()
+    (folder / f"{native}_300.txt").write_bytes(
+        b"A person drags the suitcase.#a/DET person/NOUN drag/VERB the/DET suitcase/NOUN#0.0#0.0")
+    (folder / f"{native}_0.txt").write_bytes(
+        b"A person lifts the suitcase.#a/DET#0.0#0.0\rSomeone raises a suitcase.#someone/PRON#0.0#0.0")
+    (folder / f"{native}_7.txt").write_bytes(b"Nothing starts here.#x/X#0.0#0.0")
+    got, unmatched = user_texts(rows, *read_annotations(folder))
+    assert {sid: [t.text for t in ts] for sid, ts in got.items()} == {
+        f"{seq}_0_120": ["A person lifts the suitcase.", "Someone raises a suitcase."],
+        f"{seq}_300": ["A person drags the suitcase."],
+    }
+    assert [(Path(i.file).name, "official InterAct name" in i.reason) for i in unmatched] == [(f"{native}_7.txt", True)]
