@@ -53,8 +53,8 @@ ALLOWED_GLOBALS = frozenset(
         ("__builtin__", "slice"),
         ("__builtin__", "complex"),
         ("__builtin__", "bytearray"),
-        ("__builtin__", "bytes"),  # protocol-2 pickles spell empty bytes (an empty array's data) so
-        ("_codecs", "encode"),  # and other bytes so
+        ("__builtin__", "bytes"),  # protocol 2: empty bytes (an empty array's data) as bytes()
+        ("_codecs", "encode"),  # protocol 2: other bytes as _codecs.encode(str, "latin1")
         ("copy_reg", "_reconstructor"),
     }
 )
@@ -80,6 +80,11 @@ SPARSE_GLOBALS = frozenset(
 def _checked(path: str, module: str, name: str) -> None:
     if (module, name) not in ALLOWED_GLOBALS:
         raise UnsafePickleError(path, module, name)
+
+
+class DamagedPickleError(pickle.UnpicklingError):
+    """A pickle that cannot be read as data (truncated, or an array that contradicts itself);
+    the message names the file."""
 
 
 class _PickledState:
@@ -144,8 +149,8 @@ def _read_exact(fobj, size: int, where: str) -> bytearray:
     while len(data) < size:
         chunk = fobj.read(min(READ_CHUNK, size - len(data)))
         if not chunk:
-            raise pickle.UnpicklingError(f"{where}: file ends inside an array's data "
-                                         f"({len(data)} of {size} bytes)")
+            raise DamagedPickleError(f"{where}: file ends inside an array's data "
+                                     f"({len(data)} of {size} bytes)")
         data += chunk
     return data
 
@@ -159,14 +164,14 @@ def _read_joblib_array(where: str, state: dict, fobj, body_model: bool) -> np.nd
     dtype, shape, order = state.get("dtype"), state.get("shape"), state.get("order", "C")
     if (not isinstance(dtype, np.dtype) or order not in ("C", "F") or not isinstance(shape, tuple)
             or not all(isinstance(n, int | np.integer) and not isinstance(n, bool) and n >= 0 for n in shape)):
-        raise pickle.UnpicklingError(
+        raise DamagedPickleError(
             f"{where}: joblib array with dtype {dtype!r}, shape {shape!r}, order {order!r}: "
             f"expected a numpy dtype, a tuple of sizes and 'C' or 'F'"
         )
     if dtype.hasobject:
         array = _RestrictedUnpickler(where, fobj, body_model).load()
         if not isinstance(array, np.ndarray):
-            raise pickle.UnpicklingError(f"{where}: joblib object array holds a {type(array).__name__}")
+            raise DamagedPickleError(f"{where}: joblib object array holds a {type(array).__name__}")
         return array
     if state.get("numpy_array_alignment_bytes") is not None:
         _read_exact(fobj, _read_exact(fobj, 1, where)[0], where)
@@ -221,16 +226,16 @@ def load_pickle(path: str | os.PathLike, body_model: bool = False) -> Any:
     with open(path, "rb") as f:
         with _validate_fileobject_and_memmap(f, str(path), None) as (fobj, _):
             if isinstance(fobj, str):  # joblib's answer for its < 0.10 format (arrays in side files)
-                raise pickle.UnpicklingError(f"{path}: a joblib < 0.10 file, which is not read: "
-                                             f"load and dump it again with a current joblib")
+                raise DamagedPickleError(f"{path}: a joblib < 0.10 file, which is not read: "
+                                         f"load and dump it again with a current joblib")
             try:
                 value = _RestrictedUnpickler(str(path), fobj, body_model=body_model).load()
-            except UnsafePickleError:
+            except (UnsafePickleError, DamagedPickleError):
                 raise
             except (pickle.UnpicklingError, EOFError, ValueError, TypeError, IndexError, KeyError,
                     AttributeError, ImportError, MemoryError) as exc:
-                raise pickle.UnpicklingError(f"{path}: corrupt or truncated pickle "
-                                             f"({type(exc).__name__}: {exc})") from exc
+                raise DamagedPickleError(f"{path}: corrupt or truncated pickle "
+                                         f"({type(exc).__name__}: {exc})") from exc
     return _resolve(path, value) if body_model else value
 
 

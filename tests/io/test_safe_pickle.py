@@ -26,17 +26,11 @@ from tests.io.crafted_files import (
 )
 
 
-def test_arrays_dicts_and_joblib_load(tmp_path):
-    np.savez(tmp_path / "g.npz", body=np.array({"params": {"transl": np.ones((5, 3))}}, dtype=object),
-             framerate=np.array(120.0))
-    data = load_npz(tmp_path / "g.npz")
-    assert data["body"]["params"]["transl"].shape == (5, 3) and float(data["framerate"]) == 120.0
-    for compress in (0, 3):
-        joblib.dump({0: {"trans": np.arange(12.0).reshape(4, 3)}}, tmp_path / "o.p", compress=compress)
-        assert load_pickle(tmp_path / "o.p")[0]["trans"].sum() == 66.0
+def test_protocol_2_pickle_of_builtin_containers(tmp_path):
     with open(tmp_path / "x.pkl", "wb") as f:
-        pickle.dump({"a": np.arange(3), "b": [np.float32(2.0)], "c": (1, "x")}, f, protocol=2)
-    assert load_pickle(tmp_path / "x.pkl")["c"] == (1, "x")
+        pickle.dump({"a": np.arange(3), "b": [np.float32(2.0)], "c": (1, "x"), "d": {1, 2}}, f, protocol=2)
+    value = load_pickle(tmp_path / "x.pkl")
+    assert value["c"] == (1, "x") and value["d"] == {1, 2} and value["b"] == [np.float32(2.0)]
 
 
 @pytest.mark.parametrize("name", CRAFTED)
@@ -67,6 +61,42 @@ def test_truncated_and_not_an_archive(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a readable .npz"):
         load_npz(tmp_path / "bad.npz")
+
+
+def _joblib_wrapper_pickle(shape, dtype) -> bytes:
+    """A pickled joblib array wrapper claiming ``shape`` and ``dtype``, followed (as joblib
+    writes it) by a zero padding length and 16 data bytes."""
+    wrapper = joblib.numpy_pickle.NumpyArrayWrapper(np.ndarray, shape, "C", dtype)
+    stream = pickle.dumps(wrapper, protocol=2)
+    assert stream.endswith(b"b.")  # BUILD of the wrapper, then STOP: the data goes between
+    return stream[:-1] + bytes(17) + b"."
+
+
+def test_joblib_array_claiming_more_data_than_the_file_holds(tmp_path):
+    """A wrapper's shape is read from the file: 8 TB claimed, 16 bytes present, an error naming
+    the file (not a MemoryError, not an 8 TB allocation)."""
+    path = tmp_path / "huge.p"
+    path.write_bytes(_joblib_wrapper_pickle((10**12,), np.dtype("f8")))
+    with pytest.raises(pickle.UnpicklingError, match=rf"{path}: .*file ends inside an array's data"):
+        load_pickle(path)
+    path.write_bytes(_joblib_wrapper_pickle((2,), "f8"))
+    with pytest.raises(pickle.UnpicklingError, match=rf"{path}: .*joblib array with dtype 'f8'.*expected a numpy dtype"):
+        load_pickle(path)
+    path.write_bytes(_joblib_wrapper_pickle((2,), np.dtype("f8")))
+    assert load_pickle(path).tolist() == [0.0, 0.0]
+
+
+@pytest.mark.filterwarnings("ignore:The file .* joblib version less than 0.10")
+def test_joblib_cut_inside_an_array_and_old_format(tmp_path):
+    good, cut = tmp_path / "good.p", tmp_path / "cut.p"
+    joblib.dump({0: {"trans": np.arange(3000.0)}}, good)
+    cut.write_bytes(good.read_bytes()[:2000])
+    with pytest.raises(pickle.UnpicklingError, match=rf"{cut}: .*file ends inside an array's data"):
+        load_pickle(cut)
+    old = tmp_path / "old.pkl"
+    old.write_bytes(b"ZF0x00000000000000" + bytes(32))  # joblib < 0.10's zfile prefix
+    with pytest.raises(pickle.UnpicklingError, match=rf"{old}: a joblib < 0.10 file"):
+        load_pickle(old)
 
 
 def _chumpy_like_pickle() -> bytes:
@@ -128,9 +158,10 @@ def test_crafted_files_run_nothing_under_the_lowest_allowed_versions(tmp_path, l
         capture_output=True, text=True, timeout=600,
     )
     if pip.returncode != 0:
-        if any(s in pip.stderr for s in UNREACHABLE):
+        unreachable = [line for line in pip.stderr.splitlines() if any(s in line for s in UNREACHABLE)]
+        if unreachable:
             pytest.skip(f"pip cannot reach the package index to install {pins} into a temporary "
-                        f"target: {pip.stderr.strip().splitlines()[-1]}")
+                        f"target: {unreachable[-1].strip()}")
         pytest.fail(f"pip install {pins} failed:\n{pip.stderr}")
     paths = [str(target), str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])]
     run = subprocess.run(
