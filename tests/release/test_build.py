@@ -15,7 +15,7 @@ from pipeline.release.files import tree_sha256
 from pipeline.release.index import INDEX_SCHEMA
 from pipeline.release.inputs import load_quality
 from pipeline.split.assign import TASKS
-from pipeline.store import StageReader
+from pipeline.store import NothingWritten, StageReader
 from schemas.release import ReleaseManifest
 from tests.release.factories import Clip, write_split
 
@@ -172,8 +172,14 @@ def test_an_unreadable_index_rejects_the_folder(split, tmp_path):
     broken = tmp_path / "split"
     shutil.copytree(split / "grab", broken / "grab")
     (broken / "grab" / "sequences.parquet").write_bytes(b"not parquet")
-    m = build_releases({"grab": broken / "grab"}, tmp_path / "release", _config(split.parent))["InterAct"]
+    with pytest.raises(NothingWritten, match="source grab not released"):  # no source left: no release
+        build_releases({"grab": broken / "grab"}, tmp_path / "release", _config(split.parent))
+    assert not (tmp_path / "release").exists()
+    m = build_releases({"grab": broken / "grab", "imhd": split / "imhd"}, tmp_path / "release",
+                       _config(split.parent))["InterAct"]
     rejects = pq.read_table(tmp_path / "release" / "InterAct" / "rejects.parquet").to_pylist()
-    assert [r["item"] for r in rejects] == ["grab"] and "sequences.parquet" in rejects[0]["reason"]
+    grab = [r for r in rejects if r["item"] == "grab"]  # imhd's own rejects are its clips
+    assert len(grab) == 1 and "sequences.parquet" in grab[0]["reason"]
+    assert all(r["item"].startswith("imhd/") for r in rejects if r["item"] != "grab")
     assert m.per_source["grab"].n_input == m.per_source["grab"].n_rejected == 1
     assert not m.per_source["grab"].readable
