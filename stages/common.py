@@ -11,6 +11,7 @@ from pathlib import Path
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from pipeline.exec import Executor, ExecutorUnavailable, make_executor
 from pipeline.store import OutputDirError, StageRefused, check_output_dir
@@ -40,7 +41,8 @@ def params_or_exit(path: Path) -> Params:
 
 def fail(message: str, code: int = 1) -> None:
     """Stop a stage with a message that says what is wrong and what to do."""
-    console.print(f"[red]error:[/red] {message}", highlight=False)
+    # escaped: messages quote paths and commands (`pip install -e '.[ray]'`), not markup
+    console.print(f"[red]error:[/red] {escape(message)}", highlight=False)
     sys.stderr.flush()
     raise typer.Exit(code)
 

@@ -10,7 +10,7 @@ from pipeline.body.models import BodyModelError, check_body_models
 from pipeline.exec import Outcome
 from pipeline.sources import get_adapter
 from pipeline.sources.base import SourceError
-from pipeline.sources.ingest import ReadTask, read_item, to_contract
+from pipeline.sources.ingest import ReadTask, read_item, symlinked_twice, to_contract
 from pipeline.store import StageWriter
 from stages.common import (
     FORCE_OPTION,
@@ -58,17 +58,28 @@ def ingest(
         fail(str(err))
     if not items:
         fail(f"{root}: no {source} sequences found; is sources.{source}.root the release's top folder?")
+    failed: dict[str, SourceError] = {}  # unreadable object meshes reject only the sequences using them
     try:
-        objects = adapter.objects(Path(root))
+        objects = adapter.objects(Path(root), failed=failed)
         templates = adapter.subject_templates(Path(root))
     except (SourceError, OSError, ValueError) as err:
         fail(str(err))
+    for name, err in sorted(failed.items()):
+        console.print(f"[yellow]warning:[/yellow] object {name!r} is unreadable; its sequences are rejected: {err}",
+                      highlight=False)
+    twice = symlinked_twice(Path(root), items)
+    for item, kept in sorted(twice.items()):
+        console.print(f"[yellow]warning:[/yellow] {Path(root) / item} is {Path(root) / kept} (a symlinked "
+                      f"folder): read once, as {kept}", highlight=False)
     tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())))
-             for item in items]
+             for item in items if item not in twice]
     outcomes: list[Outcome] = list(executor_from(params).map(read_item, tasks, f"ingest {source}"))
     with refusals(), StageWriter(out, "ingest", source, synthetic=params.synthetic, inputs=[root],
                                  force=force) as writer:
         writer.n_input = len(items)
+        for item, kept in sorted(twice.items()):
+            writer.reject(item, f"{Path(root) / item} is the same file as {Path(root) / kept} (reached through "
+                                f"a symlinked folder); read once, as {kept}", file=str(Path(root) / item), field="file")
         for outcome in outcomes:
             item = outcome.item.item
             if not outcome.ok:
@@ -80,6 +91,12 @@ def ingest(
                 writer.reject(item, str(err), file=getattr(err, "path", ""), field=getattr(err, "field", ""))
                 continue
             for seq in outcome.value:
+                if seq.object in failed:
+                    err = failed[seq.object]
+                    if params.on_error == "fail":
+                        raise typer.Exit(_stop(err, outcome))
+                    writer.reject(item, f"object {seq.object!r}: {err}", file=err.path, field=err.field)
+                    continue
                 if seq.object not in objects:
                     err = SourceError(seq.file, "object", f"one of the release's objects {sorted(objects)}", seq.object)
                     if params.on_error == "fail":

@@ -8,7 +8,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from pipeline.store import StageReader
+from pipeline.store import StageReader, StageRefused
+from stages.common import fail
 
 
 def inspect(
@@ -16,9 +17,15 @@ def inspect(
     rows: int = typer.Option(5, help="How many index rows to print."),
 ) -> None:
     """Print a stage folder's manifest, frame arrays, first index rows and rejects."""
-    reader = StageReader(path)
+    if not path.exists():
+        fail(f"{path}: no such folder; give a stage output folder, e.g. data/ingest/<source> "
+             f"(a stage writes data/<stage>/<source>/)", 2)
+    try:
+        reader = StageReader(path)
+        m = reader.manifest()
+    except (OSError, ValueError, StageRefused) as err:  # not a stage output, or a damaged one
+        fail(f"{path}: not a readable stage output folder: {err}")
     out = Console()
-    m = reader.manifest()
     out.print(f"[bold]{path}[/bold]  stage={m.stage} source={m.source} schema={m.schema_version}"
               f"{'  SYNTHETIC' if m.synthetic else ''}")
     out.print(f"sequences {m.n_sequences}, frames {m.n_frames}, rejected {m.n_rejected}, "

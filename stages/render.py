@@ -36,6 +36,8 @@ def render(
 ) -> None:
     """Render one clip (body mesh + object over a ground plane, camera following the person)
     to MP4 or GIF. Software rendering: needs no display and no GPU."""
+    if fps is not None and not fps > 0:  # `not >` also refuses nan
+        fail(f"--fps {fps:g}: expected frames per second above 0 (leave it out for the clip's own rate)", 2)
     params = params_or_exit(params_path)
     folder = _folder(params, seq_id, in_dir, stage, source)
     try:

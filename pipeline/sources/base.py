@@ -91,7 +91,9 @@ class SourceAdapter(Protocol):
         """
         ...
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        """Centred templates by object name, each read on its own (`common.read_templates`):
+        an unreadable one raises its `SourceError`, or is put in ``failed`` where given."""
         ...
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:

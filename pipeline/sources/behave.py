@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +30,11 @@ from pipeline.sources.base import (
 from pipeline.sources.common import (
     Y_DOWN_TO_Y_UP,
     AdapterOptions,
-    centred_template,
+    mesh_template,
     parse_options,
     read_json,
-    read_mesh,
     read_npz,
+    read_templates,
     sequence_betas,
 )
 
@@ -102,15 +103,24 @@ class BehaveAdapter:
         return nested if nested.is_dir() else Path(root)
 
     def items(self, root: Path) -> list[str]:
+        # Every folder of sequences/ is a sequence: an empty one is an item that its read
+        # rejects (as InterCap's are). At the root, only folders named like a sequence or
+        # holding its files (not objects/, calibs/).
         base = self._sequences_dir(root)
-        found = [p for p in base.iterdir() if p.is_dir() and ((p / BODY_FILE).exists() or (p / OBJECT_FILE).exists())] \
-            if base.is_dir() else []
+        nested = base != Path(root)
+
+        def is_sequence(p: Path) -> bool:
+            return nested or bool(_NAME.match(p.name)) or (p / BODY_FILE).exists() or (p / OBJECT_FILE).exists()
+
+        found = [p for p in base.iterdir() if p.is_dir() and is_sequence(p)] if base.is_dir() else []
         return sorted(p.relative_to(root).as_posix() for p in found)
 
     def read(self, root: Path, item: str, models: BodyModels) -> list[NativeSequence]:
         folder = Path(root) / item
         name = folder.name
         body_path, obj_path = folder / BODY_FILE, folder / OBJECT_FILE
+        if not body_path.exists() and not obj_path.exists():
+            raise SourceError(folder, "file", f"{BODY_FILE} and {OBJECT_FILE} in a sequence folder", "neither")
         body, obj = read_npz(body_path), read_npz(obj_path)
 
         poses = check_array(body_path, "poses", body.get("poses"), (-1, 156))
@@ -182,12 +192,11 @@ class BehaveAdapter:
             raise SourceError(path, "file", "a JSON object", type(info).__name__)
         return info
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
         base = Path(root) / "objects"
-        out: dict[str, ObjectTemplate] = {}
-        for folder in sorted(p for p in base.iterdir() if p.is_dir()) if base.is_dir() else []:
-            out[folder.name] = centred_template(*read_mesh(simplified_mesh(base, folder.name)))
-        return out
+        folders = sorted(p for p in base.iterdir() if p.is_dir()) if base.is_dir() else []
+        return read_templates({f.name: partial(mesh_template, simplified_mesh(base, f.name)) for f in folders},
+                              failed)
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}

@@ -172,7 +172,9 @@ class ChairsAdapter:
                    "setup": f"view {view}"},
         )]
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        # every object comes from one file (an index of the release): unreadable, it stops
+        # the stage, so nothing goes to ``failed``
         folder = _array_folder(Path(root)) or Path(root)
         info_path = _object_info_path(Path(root), folder)
         info = _object_info(str(info_path), *file_version(info_path))

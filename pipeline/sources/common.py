@@ -128,6 +128,27 @@ def read_mesh(path: Path, file_obj: BinaryIO | None = None) -> tuple[np.ndarray,
     return vertices, faces
 
 
+def mesh_template(path: Path) -> ObjectTemplate:
+    """The centred template of a .ply/.obj mesh file; else `SourceError` naming it."""
+    return centred_template(*read_mesh(path))
+
+
+def read_templates(readers: dict[str, Callable[[], ObjectTemplate]],
+                   failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+    """Each object's template from its own reader, by name (sorted). An unreadable one
+    raises its `SourceError`; where ``failed`` is given it is kept there instead and the
+    other objects are read (ingest then rejects only the sequences that use it)."""
+    out: dict[str, ObjectTemplate] = {}
+    for name, read in sorted(readers.items()):
+        try:
+            out[name] = read()
+        except SourceError as err:
+            if failed is None:
+                raise
+            failed[name] = err
+    return out
+
+
 def template_mean(path: Path) -> np.ndarray:
     """Vertex mean (3,) of a mesh file, cached per file version (several sequences share one)."""
     return _template_mean(str(path), *file_version(path)).copy()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +30,14 @@ from pipeline.sources.base import (
 from pipeline.sources.common import (
     Z_UP_TO_Y_UP,
     AdapterOptions,
-    centred_template,
     hands_from_pca,
+    mesh_template,
     need,
     parse_options,
     positive_number,
     read_mesh,
     read_npz,
+    read_templates,
     recentre_pose,
     rotation_matrices,
     template_mean,
@@ -125,9 +127,9 @@ class GrabAdapter:
                    "object_mean": centre},
         )]
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
-        return {p.stem: centred_template(*read_mesh(p))
-                for p in sorted((Path(root) / OBJECT_MESHES).glob("*.ply"))}
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        return read_templates({p.stem: partial(mesh_template, p)
+                               for p in sorted((Path(root) / OBJECT_MESHES).glob("*.ply"))}, failed)
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}

@@ -41,6 +41,7 @@ import io
 import tarfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -61,10 +62,12 @@ from pipeline.sources.common import (
     check_rotations,
     hands_from_pca,
     matrices_to_axis_angle,
+    mesh_template,
     parse_options,
     positive_number,
     read_mesh,
     read_npz,
+    read_templates,
     rotation_matrices,
     sequence_betas,
 )
@@ -135,18 +138,20 @@ class HODomeAdapter:
             betas=betas, file=str(path), frame_times=frame_ids / fps if gaps else None, extra=extra,
         )]
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
-        out: dict[str, ObjectTemplate] = {}
-        for entry in sorted((Path(root) / "scaned_object").glob("*")):
-            if entry.is_dir():
-                out[entry.name] = centred_template(*read_mesh(entry / f"{entry.name}_face1000.obj"))
-        for entry in sorted((Path(root) / "scaned_object").glob("*.tar")):
-            if entry.stem not in out:
-                out[entry.stem] = centred_template(*_mesh_from_tar(entry))
-        return out
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        folder = Path(root) / "scaned_object"
+        readers = {e.stem: partial(_tar_template, e) for e in sorted(folder.glob("*.tar"))}
+        # an unpacked folder wins over its archive
+        readers.update({e.name: partial(mesh_template, e / f"{e.name}_face1000.obj")
+                        for e in sorted(folder.glob("*")) if e.is_dir()})
+        return read_templates(readers, failed)
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}
+
+
+def _tar_template(archive: Path) -> ObjectTemplate:
+    return centred_template(*_mesh_from_tar(archive))
 
 
 def _mesh_from_tar(archive: Path) -> tuple[np.ndarray, np.ndarray]:

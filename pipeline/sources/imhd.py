@@ -23,6 +23,7 @@ signed axis) and recorded in ``extra`` (``up_axis``, ``up_cosine``, ``world_to_y
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -41,10 +42,10 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     AdapterOptions,
-    centred_template,
+    mesh_template,
     parse_options,
-    read_mesh,
     read_pickle,
+    read_templates,
     rotation_matrices,
     sequence_betas,
 )
@@ -151,11 +152,10 @@ class IMHDAdapter:
                                   "axis; else set sources.imhd.options.up_axis)", f"cosine {cosine:.3f}")
         return {"up_axis": axis, "up_cosine": cosine, "world_to_yup": up_to_yup(axis).tolist()}
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
-        out = {}
-        for folder in sorted(p for p in (Path(root) / TEMPLATE_DIR).glob("*") if p.is_dir()):
-            out[folder.name] = centred_template(*read_mesh(folder / f"{folder.name}{TEMPLATE_SUFFIX}"))
-        return out
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        folders = sorted(p for p in (Path(root) / TEMPLATE_DIR).glob("*") if p.is_dir())
+        return read_templates({f.name: partial(mesh_template, f / f"{f.name}{TEMPLATE_SUFFIX}") for f in folders},
+                              failed)
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}

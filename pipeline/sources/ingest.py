@@ -38,6 +38,28 @@ def read_item(task: ReadTask) -> list[NativeSequence]:
     return seqs
 
 
+def symlinked_twice(root: Path, items: list[str]) -> dict[str, str]:
+    """Items that reach the same file as another item through a symlinked folder (e.g. a
+    subject folder linked under a second name): ``{item: the item read instead}``.
+
+    Items are compared by their resolved path (and ``#key`` part); of a group the one
+    reached without a symlink is kept, else the first in sorted order.
+    """
+    root = Path(root)
+    base = root.resolve()
+    groups: dict[tuple[Path, str], list[str]] = {}
+    for item in items:
+        file, _, key = item.partition("#")
+        groups.setdefault(((root / file).resolve(), key), []).append(item)
+    out: dict[str, str] = {}
+    for (real, _), same in groups.items():
+        if len(same) > 1:
+            direct = [i for i in same if base / i.partition("#")[0] == real]
+            kept = (direct or sorted(same))[0]
+            out.update({i: kept for i in same if i != kept})
+    return out
+
+
 def check_sequence(seq: NativeSequence) -> None:
     """The checks every adapter's output must pass, whatever the source."""
     check_frames(seq.file, "n_frames", seq.n_frames)

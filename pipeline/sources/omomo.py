@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -52,6 +52,7 @@ from pipeline.sources.common import (
     read_json,
     read_mesh,
     read_pickle,
+    read_templates,
     recentre_pose,
     sequence_betas,
     text,
@@ -118,6 +119,8 @@ class OMOMOAdapter:
         n = body["body/transl"].shape[0]
         top = _part_pose(where, seq, "obj", n)
         reference = _references(Path(root)).get(obj)
+        if isinstance(reference, SourceError):  # its mesh is unreadable
+            raise SourceError(reference.path, reference.field, reference.expected, reference.found)
         if reference is None:
             raise SourceError(where, "object", f"a mesh {MESHES}/<object>{MESH_SUFFIX}.obj (or its "
                               "_top / _bottom parts)", obj)
@@ -150,12 +153,15 @@ class OMOMOAdapter:
                               f"it moves up to {offset:.3g} m")
         return offset
 
-    def objects(self, root: Path) -> dict[str, ObjectTemplate]:
-        out = {}
-        for obj, (mean, scale) in sorted(_references(Path(root)).items()):
+    def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
+        def template(obj: str, reference: tuple[np.ndarray, float] | SourceError) -> ObjectTemplate:
+            if isinstance(reference, SourceError):
+                raise reference
             vertices, faces, _ = _mesh(Path(root), obj)
-            out[obj] = ObjectTemplate(vertices=scale * (vertices - mean), faces=faces)
-        return out
+            return ObjectTemplate(vertices=reference[1] * (vertices - reference[0]), faces=faces)
+
+        return read_templates({obj: partial(template, obj, ref) for obj, ref in _references(Path(root)).items()},
+                              failed)
 
     def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
         return {}
@@ -273,8 +279,9 @@ def _mesh_cached(root: str, obj: str, stamp: tuple) -> tuple[np.ndarray, np.ndar
     return None
 
 
-def _references(root: Path) -> dict[str, tuple[np.ndarray, float]]:
-    """Per object with a mesh: (raw vertex mean (3,), reference scale).
+def _references(root: Path) -> dict[str, tuple[np.ndarray, float] | SourceError]:
+    """Per object with a mesh: (raw vertex mean (3,), reference scale), or the `SourceError`
+    of its unreadable mesh (which rejects that object's sequences only).
 
     The reference scale is the median over the object's sequences of their mean
     ``obj_scale``. Unreadable files and malformed sequences are skipped here; their items
@@ -286,7 +293,7 @@ def _references(root: Path) -> dict[str, tuple[np.ndarray, float]]:
 
 
 @lru_cache(maxsize=4)
-def _references_cached(root: str, files: tuple, meshes: tuple) -> dict[str, tuple[np.ndarray, float]]:
+def _references_cached(root: str, files: tuple, meshes: tuple) -> dict[str, tuple[np.ndarray, float] | SourceError]:
     scales: dict[str, list[float]] = {}
     for name, _, _ in files:
         try:
@@ -303,7 +310,11 @@ def _references_cached(root: str, files: tuple, meshes: tuple) -> dict[str, tupl
                 scales.setdefault(obj, []).append(s)
     out = {}
     for obj, values in sorted(scales.items()):
-        raw = _mesh(Path(root), obj)
+        try:
+            raw = _mesh(Path(root), obj)
+        except SourceError as err:
+            out[obj] = err
+            continue
         if raw is not None:
             out[obj] = (raw[0].mean(axis=0), float(np.median(values)))
     return out
