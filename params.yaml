@@ -13,9 +13,7 @@ sources:
   grab: {root: data/synth-sources/grab}
   behave: {root: data/synth-sources/behave}
   intercap: {root: data/synth-sources/intercap}
-  chairs:                 # the synthetic CHAIRS fixture uses neutral bodies and flat hands
-    root: data/synth-sources/chairs
-    options: {gender: neutral, flat_hand_mean: true}
+  chairs: {root: data/synth-sources/chairs}   # the fixture declares its neutral bodies, flat hands in SYNTHETIC_OPTIONS.json
   hodome: {root: data/synth-sources/hodome}
   omomo: {root: data/synth-sources/omomo}
   imhd: {root: data/synth-sources/imhd}

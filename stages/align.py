@@ -2,7 +2,8 @@
 
 Two passes over the sequences where the source is in ``align.tilt_correction``: the first
 collects each sequence's possible ground contacts, the stage fits one ground plane per
-camera set-up (the ingest row's ``setup``; a sequence without one is its own set-up), the
+camera set-up (the ingest row's ``setup``; a sequence without one is its own set-up; a row
+the source's own calibration ``levelled``, CHAIRS with ``metas.json``, takes part in neither), the
 second levels every sequence with its set-up's plane and cuts it into clips - at the
 segments of ``sources.<source>.annotations`` where a file names the sequence, else evenly.
 """
@@ -76,7 +77,8 @@ def ground_worker(task: SequenceTask) -> GroundCandidates:
 def align_worker(task: SequenceTask) -> SequenceResult:
     cfg = task.config
     row, frames, statics, layer, betas, obj = _sequence(task)
-    ground = cfg["ground"].get(setup_key(row)) if cfg["level_ground"] else None
+    # a row the source's own calibration levelled (CHAIRS metas.json) takes no estimated tilt
+    ground = cfg["ground"].get(setup_key(row)) if cfg["level_ground"] and not row.get("levelled") else None
     aligned, how = align_sequence(
         frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
         None if ground is None else np.asarray(ground["normal"]), cfg["ground_frames"],
@@ -111,7 +113,8 @@ def setup_planes(reader: StageReader, in_dir: Path, params, config: dict) -> dic
 
     A sequence whose candidates fail here is left out of its set-up's pool; the second
     pass meets the same error and rejects it."""
-    tasks = [SequenceTask(str(in_dir.resolve()), sid, config) for sid in reader.seq_ids]
+    tasks = [SequenceTask(str(in_dir.resolve()), sid, config) for sid in reader.seq_ids
+             if not reader.row(sid).get("levelled")]
     pools: dict[str, list[GroundCandidates]] = defaultdict(list)
     for outcome in executor_from(params).map(ground_worker, tasks, f"align ground {reader.manifest().source}"):
         if outcome.ok:

@@ -10,7 +10,14 @@ from pipeline.body.models import BodyModelError, check_body_models
 from pipeline.exec import Outcome
 from pipeline.sources import get_adapter
 from pipeline.sources.base import SourceError
-from pipeline.sources.ingest import ReadTask, read_item, symlinked_twice, to_contract
+from pipeline.sources.ingest import (
+    FIXTURE_OPTIONS,
+    ReadTask,
+    fixture_options,
+    read_item,
+    symlinked_twice,
+    to_contract,
+)
 from pipeline.store import StageWriter
 from stages.common import (
     FORCE_OPTION,
@@ -43,7 +50,13 @@ def ingest(
         fail(f"{root}: source root of {source} does not exist; set sources.{source}.root in "
              f"{params_path} to your download (or run `dvc repro synth-sources` for the fixture)")
     check_output(out, "ingest", source, inputs=[root], force=force)
-    options = dict(params.sources[source].options)
+    try:  # a SYNTHETIC fixture declares its own conventions; params override them
+        declared = fixture_options(root)
+    except SourceError as err:
+        fail(str(err))
+    if declared:
+        console.print(f"ingest {source}: reading options declared by the fixture ({FIXTURE_OPTIONS}): {declared}")
+    options = {**declared, **dict(params.sources[source].options)}
     try:
         adapter = get_adapter(source, options)
     except ValueError as err:  # pydantic's ValidationError is a ValueError

@@ -9,8 +9,30 @@ given as the root itself (the layout found is recorded in ``extra['layout']``).
 
 Only rigid chairs are kept (as InterAct does): the whole chair follows the root pose,
 ``M_world = [R(orient) | joint0] @ R_y(pi) @ [Euler_xyz(root_rot) | root_loc] @ [I | init_shift[p]]``
-on each part's vertices, with ``joint0`` the posed pelvis joint. A chair whose per-part
-poses leave the root pose is articulated and is refused.
+on each part's vertices, with ``joint0`` the posed pelvis joint (the official
+``visualize.py`` of github.com/thusiyuan/chairs). A chair whose per-part poses leave the
+root pose is articulated and is refused.
+
+Time. A row's time is the frame number in its image name over the video rate
+(`Options.video_fps`, 30 fps); the rows are the sampled, annotated frames, so the sequence
+rate is ``video_fps / step`` (``extra['frame_step']``, ``extra['row_fps']``) and gaps show
+as longer steps. Evidence for the rates: InterAct (wzyabcas/InterAct
+``process/process_text.py``) multiplies CHAIRS annotation frame indices by 3 to index its
+30 fps sequences, i.e. it takes the released rows as 10 fps; 10 fps rows of a 30 fps video
+step by 3 frame numbers. The video rate itself is **unconfirmed** by the CHAIRS code (its
+README lists sampled images ``0000, 0005, 0010``), hence the option and the recorded step.
+
+World. ``metas.json`` (``AHOI_Data/AHOI_ROOT/Metas/``, or beside the arrays) carries a world
+matrix per sequence and view (``shared/reference/sources.md``, "Corrections"); its layout
+is **unconfirmed**, so ``{"<seq>": {"<view>": M}}`` is read with ``M`` a 4x4 or 3x4 matrix
+(nested or flat) or ``{"R": 3x3, "T": 3}``, taken from camera to world
+(`Options.metas_matrix`) with ``metas_up`` up. Where it names a sequence's view, that
+rotation is the sequence's ``world_to_yup`` and the row is marked ``levelled`` (align fits
+no tilt to it); elsewhere align estimates the tilt from the ground contacts of the view's
+sequences (one ground plane per view, ``extra['setup']``).
+
+Gender and hands: the release has neither; the official loaders build the male SMPL-X
+with smplx's default ``flat_hand_mean=False`` (hands at the mean), which are the defaults.
 """
 
 from __future__ import annotations
@@ -23,6 +45,7 @@ from typing import Any, Literal
 
 import numpy as np
 import torch
+from pydantic import Field
 
 from pipeline.geometry.rotations import euler_to_matrix
 from pipeline.io.safe_pickle import loads
@@ -34,6 +57,7 @@ from pipeline.sources.base import (
     check_array,
 )
 from pipeline.sources.common import (
+    Z_UP_TO_Y_UP,
     AdapterOptions,
     centred_template,
     file_version,
@@ -41,6 +65,7 @@ from pipeline.sources.common import (
     need,
     parse_options,
     read_file,
+    read_json,
     recentre_pose,
     require_file,
     rotation_matrices,
@@ -52,15 +77,17 @@ ARRAY_FOLDERS = (Path("AHOI_Data/DATA_FOLDER"), Path("DATA_FOLDER"), Path("."))
 OBJECT_INFO_FILES = (Path("AHOI_Data/AHOI_ROOT/Metas/object_info.npy"), Path("AHOI_ROOT/Metas/object_info.npy"),
                      Path("Metas/object_info.npy"), Path("object_info.npy"))
 IMAGE_NAMES = "img_name.npy"
+METAS = "metas.json"
 R_Y_PI = np.diag([-1.0, 1.0, -1.0])
 _IMAGE = re.compile(r"^(?:.*/)?(?P<seq>[^/]+)/(?P<view>[^/]+)/rgb_(?P=seq)_(?P=view)_(?P<frame>\d+)\.\w+$")
 _UP = {"+y": np.eye(3), "-y": np.diag([1.0, -1.0, -1.0])}
+_METAS_UP = {"+y": np.eye(3), "+z": Z_UP_TO_Y_UP}
 
 
 class Options(AdapterOptions):
-    fps: float = 10.0
-    """Frame rate of the annotated rows (unconfirmed in the release; InterAct multiplies
-    CHAIRS annotation indices by 3 to reach 30 fps, i.e. 10 fps)."""
+    video_fps: float = Field(30.0, gt=0)
+    """Rate of the frame numbers in the image names (module docstring: InterAct's x3 makes
+    the rows 10 fps, i.e. every third frame of 30 fps video; unconfirmed by CHAIRS)."""
     gender: Literal["male", "female", "neutral"] = "male"
     """The release has no gender; the official CHAIRS loaders build the male SMPL-X."""
     flat_hand_mean: bool = False
@@ -74,6 +101,13 @@ class Options(AdapterOptions):
     rigid_tolerance_m: float | None = 0.01
     """Largest distance (m) a part may leave the root pose before the chair counts as
     articulated and is refused; None: keep every chair."""
+    metas_matrix: Literal["camera_to_world", "world_to_camera"] = "camera_to_world"
+    """Which way the ``metas.json`` matrices map (unconfirmed in the release)."""
+    metas_up: Literal["+y", "+z"] = "+y"
+    """The up axis of the ``metas.json`` world (unconfirmed in the release)."""
+    metas_max_tilt_deg: float = Field(60.0, gt=0, le=180)
+    """A metas world in which the body's mean up direction leans further than this from
+    ``metas_up`` is refused: the matrix (or the two options above) cannot be right."""
 
 
 @dataclass
@@ -150,12 +184,18 @@ class ChairsAdapter:
         comps_l, mean_l, comps_r, mean_r = models.hand_pca("smplx", gender)
         no_hand = np.zeros((n, 0))
         flat = self.options.flat_hand_mean
-        steps = np.diff(frame_numbers)
-        step = float(np.median(steps))
-        times = None if np.all(steps == steps[0]) else (frame_numbers - frame_numbers[0]) / (step * self.options.fps)
+        step = float(np.median(np.diff(frame_numbers)))
+        extra = {"view": view, "views": sorted(views, key=_natural), "frame_step": step,
+                 "row_fps": self.options.video_fps / step, "frame_numbers": frame_numbers,
+                 "part_deviation_m": deviation, "betas_spread": spread,
+                 "layout": folder.relative_to(root).as_posix(),
+                 "gender_from": "option (the release has none)", "up": self.options.up,
+                 # the camera view the rows were annotated in: one ground plane per view
+                 "setup": f"view {view}"}
+        extra.update(self._world(root, folder, seq, view, orient))
         return [NativeSequence(
             name=seq, subject="unknown", object=str(object_id), gender=gender, body_model="smplx",
-            fps=self.options.fps, file=str(names_path), betas=betas,
+            fps=self.options.video_fps / step, file=str(names_path), betas=betas,
             frames={
                 "body/transl": transl, "body/global_orient": orient,
                 "body/body_pose": pose.reshape(n, 21, 3),
@@ -163,14 +203,33 @@ class ChairsAdapter:
                 "body/right_hand_pose": hands_from_pca(no_hand, comps_r, mean_r, flat),
                 "object/rotation": rotation, "object/translation": translation,
             },
-            frame_times=times,
-            extra={"view": view, "views": sorted(views, key=_natural), "frame_step": step,
-                   "frame_numbers": frame_numbers, "part_deviation_m": deviation,
-                   "betas_spread": spread, "layout": folder.relative_to(root).as_posix(),
-                   "gender_from": "option (the release has none)", "up": self.options.up,
-                   # the camera view the rows were annotated in: one ground plane per view
-                   "setup": f"view {view}"},
+            frame_times=frame_numbers / self.options.video_fps,
+            extra=extra,
         )]
+
+    def _world(self, root: Path, folder: Path, seq: str, view: str, orient: np.ndarray) -> dict[str, Any]:
+        """The sequence's world from ``metas.json`` (``world_to_yup``, ``levelled``), where it
+        has the view; else nothing (align estimates the tilt)."""
+        path = _metas_path(root, folder)
+        if path is None:
+            return {"metas": "absent: tilt estimated by align"}
+        metas = _metas(str(path), *file_version(path))
+        entry = metas.get(seq, {}).get(view) if isinstance(metas.get(seq), dict) else None
+        if entry is None:
+            return {"metas": f"{path.name} has no {seq}/{view}: tilt estimated by align"}
+        rotation = metas_rotation(path, f"{seq}/{view}", entry)
+        if self.options.metas_matrix == "world_to_camera":
+            rotation = rotation.T
+        to_yup = _METAS_UP[self.options.metas_up] @ rotation
+        # SMPL-X stands along its +y: the mean body up must come out near the world's up
+        body_up = (to_yup @ rotation_matrices(orient) @ np.array([0.0, 1.0, 0.0])).mean(axis=0)
+        tilt = float(np.degrees(np.arccos(np.clip(body_up[1] / np.linalg.norm(body_up), -1.0, 1.0))))
+        if tilt > self.options.metas_max_tilt_deg:
+            raise SourceError(path, f"{seq}/{view}", f"a {self.options.metas_matrix.replace('_', '-')} matrix "
+                              f"into a {self.options.metas_up}-up world (sources.chairs.options.metas_matrix, "
+                              "metas_up)", f"the body leans {tilt:.0f} deg from up in that world")
+        return {"metas": path.relative_to(root).as_posix(), "world_to_yup": to_yup, "levelled": True,
+                "metas_body_tilt_deg": tilt}
 
     def objects(self, root: Path, failed: dict[str, SourceError] | None = None) -> dict[str, ObjectTemplate]:
         # every object comes from one file (an index of the release): unreadable, it stops
@@ -244,6 +303,39 @@ def _part_deviation(chair: Chair, root_e: np.ndarray, root_loc: np.ndarray,
         carried = np.einsum("tij,vj->tvi", root_e[ok], verts + shift) + root_loc[ok][:, None]
         worst = max(worst, float(np.linalg.norm(own - carried, axis=-1).max()))
     return worst
+
+
+def metas_rotation(path: Path, field: str, entry: Any) -> np.ndarray:
+    """The rotation (3,3) of one ``metas.json`` entry: a 4x4 / 3x4 matrix (nested or flat)
+    or ``{"R": (3,3), "T": (3,)}``; else `SourceError` naming the entry."""
+    value = entry.get("R") if isinstance(entry, dict) else entry
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = np.zeros(0)
+    if arr.size in (9, 12, 16) and arr.ndim in (1, 2):
+        arr = arr.reshape(-1, 3 if arr.size == 9 else 4)[:3, :3]
+    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)):
+        raise SourceError(path, field, "a 4x4 or 3x4 world matrix, or {'R': 3x3, 'T': 3}",
+                          getattr(value, "shape", None) or type(value).__name__)
+    error = float(np.abs(arr @ arr.T - np.eye(3)).max())
+    if error > 1e-3 or np.linalg.det(arr) < 0:
+        raise SourceError(path, field, "a rotation in the matrix (orthonormal, determinant +1)",
+                          f"max |R R^T - I| = {error:.3g}, det = {np.linalg.det(arr):.3g}")
+    return arr
+
+
+def _metas_path(root: Path, folder: Path) -> Path | None:
+    candidates = [folder / METAS, *(root / f.with_name(METAS) for f in OBJECT_INFO_FILES)]
+    return next((p for p in candidates if p.is_file()), None)
+
+
+@lru_cache(maxsize=2)
+def _metas(path: str, mtime_ns: int, size: int) -> dict:
+    data = read_json(Path(path), "a JSON file {sequence: {view: world matrix}}")
+    if not isinstance(data, dict):
+        raise SourceError(path, "file", "a JSON object {sequence: {view: world matrix}}", type(data).__name__)
+    return data
 
 
 def _natural(name: str) -> tuple:

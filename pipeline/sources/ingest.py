@@ -17,6 +17,7 @@ from pipeline.sources.base import (
     check_frames,
     pad_betas,
 )
+from pipeline.sources.common import read_json
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,24 @@ class ReadTask:
     item: str
     body_models_root: str
     options: tuple[tuple[str, Any], ...] = ()
+
+
+FIXTURE_OPTIONS = "SYNTHETIC_OPTIONS.json"
+
+
+def fixture_options(root: str | Path) -> dict[str, Any]:
+    """The reading options a SYNTHETIC fixture root declares for itself
+    (``<root>/SYNTHETIC_OPTIONS.json``: ``{"options": {...}}``), for conventions a fixture
+    writer chose where the release has none (CHAIRS: the bodies' gender, flat hands). A real
+    release has no such file; ``sources.<name>.options`` in params override these."""
+    path = Path(root) / FIXTURE_OPTIONS
+    if not path.is_file():
+        return {}
+    data = read_json(path, 'a JSON file {"options": {...}}')
+    options = data.get("options") if isinstance(data, dict) else None
+    if not isinstance(options, dict):
+        raise SourceError(path, "options", "an object of reading options", type(options).__name__)
+    return options
 
 
 def read_item(task: ReadTask) -> list[NativeSequence]:
@@ -95,6 +114,9 @@ def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.nd
         # seconds from the start of the native recording to this sequence's first frame
         time_origin=float(times[0] if seq.frame_times is not None else seq.extra.get("start_time", 0.0)),
         world_to_yup=np.asarray(seq.extra.get("world_to_yup", world_to_yup), dtype=float).reshape(9).tolist(),
+        # True where the source's own calibration levels the sequence (CHAIRS metas.json):
+        # align fits no ground tilt to it
+        levelled=bool(seq.extra.get("levelled", False)),
     )
     frames = {k: np.asarray(seq.frames[k], dtype=np.float32) for k in BODY_OBJECT_ARRAYS}
     frames["time"] = np.asarray(times - times[0], dtype=np.float32)

@@ -1,15 +1,22 @@
-"""CHAIRS layout: per-image arrays in ``AHOI_Data/DATA_FOLDER/`` and the part meshes in
-``AHOI_Data/AHOI_ROOT/Metas/object_info.npy``.
+"""CHAIRS layout: per-image arrays in ``AHOI_Data/DATA_FOLDER/``, the part meshes in
+``AHOI_Data/AHOI_ROOT/Metas/object_info.npy`` and the world matrices in ``.../Metas/metas.json``.
 
 One row per annotated image ``<seq>/<view>/rgb_<seq>_<view>_<frame>.jpg`` (one view per
-sequence here), ~10 fps. SMPL-X (neutral: CHAIRS ships no gender), 10 betas, no
-hands, in a tilted camera world. Chairs are posed per part relative to the pelvis:
+sequence here): rows at 10 fps, every third frame of a 30 fps video, so the frame numbers
+step by 3 (InterAct multiplies CHAIRS annotation indices by 3). SMPL-X, 10 betas, no hands,
+in a tilted camera world; ``metas.json`` maps each sequence's view from that camera to the
+y-up world. Chairs are posed per part relative to the pelvis:
 ``M_world = [R(orient) | joint0] @ R_y(pi) @ [Euler_xyz(root_rot) | root_loc] @ [I | init_shift[p]]``
 applied to the part's padded homogeneous vertices.
+
+CHAIRS ships no gender and no hand pose; the fixture's bodies are neutral with flat hands,
+which the root declares in ``SYNTHETIC_OPTIONS.json`` for the reader (a real release keeps
+the readers' defaults: the official loaders' male model, hands at the mean).
 """
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -37,13 +44,16 @@ from pipeline.synth.native.layout import (
 
 SOURCE = "CHAIRS"
 FPS = 10.0
+VIDEO_FPS = 30.0  # the image frame numbers count video frames: a row every third
 N_BETAS = 10
-# CHAIRS ships no gender; sources.md leaves it open (CHAIRS's own loader builds a male
-# model). The fixture build writes neutral bodies, and readers must assume the same.
+# CHAIRS ships no gender; its own loader builds a male model. The fixture writes neutral
+# bodies (flat hands: the format carries none) and declares both in SYNTHETIC_OPTIONS.json.
 GENDER = "neutral"
+READING_OPTIONS = {"gender": GENDER, "flat_hand_mean": True}
 PARTS = ("head", "back", "arm_left", "arm_right", "seat", "base", "footrest")
 DATA_FOLDER = Path("AHOI_Data") / "DATA_FOLDER"
 OBJECT_INFO = Path("AHOI_Data") / "AHOI_ROOT" / "Metas" / "object_info.npy"
+METAS = OBJECT_INFO.with_name("metas.json")
 FIRST_SEQUENCE = 101
 # The camera world: tilted off the ground plane by a few degrees, turned, shifted.
 WORLD_ROTATION = euler_frame((0.13, 0.55, -0.08))
@@ -55,7 +65,9 @@ CHAIRS (SYNTHETIC): per-image arrays `AHOI_Data/DATA_FOLDER/<name>.npy` with N r
 (human_pose (N,63), human_betas (N,10), human_orient (N,3), human_transl (N,3) float32;
 object_id (N,) int64; object_root_rotation / object_root_location (N,3); per-part
 object_rotation / object_location (N,7,3), NaN where a part is absent; img_name (N,)
-`<seq>/<view>/rgb_<seq>_<view>_<frame>.jpg`, frame = annotation index at 10 fps).
+`<seq>/<view>/rgb_<seq>_<view>_<frame>.jpg`, frame = video frame at 30 fps, rows every
+third frame (10 fps)). `AHOI_Data/AHOI_ROOT/Metas/metas.json`: {seq: {view: 4x4}} camera ->
+y-up world matrices. `SYNTHETIC_OPTIONS.json`: the reading options of these conventions.
 `AHOI_Data/AHOI_ROOT/Metas/object_info.npy` is a pickled dict: object_ids (n,),
 vertices (n,7,Vmax,4) padded homogeneous, faces (n,7,Fmax,3), vertex_len / face_len
 (n,7), init_shift (n,7,3). Parts: head, back, arm_left, arm_right, seat, base, footrest.
@@ -88,6 +100,7 @@ def write(
     np.save(path, info, allow_pickle=True)
 
     rows: dict[str, list[np.ndarray]] = {}
+    metas: dict[str, dict[str, list]] = {}
     written, taken = [], set()
     for index, clip in enumerate(clips):
         # A clip already named as a four-digit CHAIRS sequence keeps its name.
@@ -98,6 +111,7 @@ def write(
         block = _rows(clip, seq, view, info["init_shift"][i], info["vertex_len"][i] > 0, body_models_root)
         for key, value in block.items():
             rows.setdefault(key, []).append(value)
+        metas.setdefault(seq, {})[view] = _camera_to_world()
         written.append(
             WrittenClip(
                 clip=clip.name,
@@ -112,7 +126,19 @@ def write(
     folder.mkdir(parents=True, exist_ok=True)
     for key, blocks in sorted(rows.items()):
         np.save(folder / f"{key}.npy", np.concatenate(blocks), allow_pickle=False)
+    (out_root / METAS).write_text(json.dumps(metas, indent=1, sort_keys=True) + "\n")
+    (out_root / "SYNTHETIC_OPTIONS.json").write_text(json.dumps(
+        {"options": READING_OPTIONS, "why": "CHAIRS ships no gender and no hand pose; these SYNTHETIC "
+         "bodies are neutral with flat hands"}, indent=1) + "\n")
     return written
+
+
+def _camera_to_world() -> list[list[float]]:
+    """The 4x4 camera -> world matrix of the (one) fixture camera, as nested lists."""
+    m = np.eye(4)
+    m[:3, :3] = WORLD_ROTATION.T
+    m[:3, 3] = -WORLD_ROTATION.T @ WORLD_OFFSET
+    return m.round(12).tolist()
 
 
 def _parts(value) -> dict[str, trimesh.Trimesh]:
@@ -198,5 +224,6 @@ def _rows(
         "object_root_location": root_loc.astype(f32),
         "object_rotation": part_rot.astype(f32),
         "object_location": part_loc.astype(f32),
-        "img_name": np.array([f"{seq}/{view}/rgb_{seq}_{view}_{k:04d}.jpg" for k in range(t)]),
+        "img_name": np.array([f"{seq}/{view}/rgb_{seq}_{view}_{round(k * VIDEO_FPS / FPS):04d}.jpg"
+                              for k in range(t)]),
     }
