@@ -24,7 +24,7 @@ def _require_generator() -> None:
     missing = missing_modules()
     if missing:
         fail(f"the SYNTHETIC fixture generator needs the 'synth' extra ({', '.join(missing)} not "
-             "installed): pip install -e '.\\[synth]'")  # rich would read a bare [synth] as markup
+             "installed): pip install -e '.[synth]'")
 
 
 def synth_bodies(
