@@ -15,7 +15,8 @@ matrix densified); chumpy is never imported and nothing of scipy is called.
 joblib files (OMOMO) hold each array as a ``NumpyArrayWrapper`` followed by its data in the
 stream. The arrays are read here, not by joblib: an object array is a nested pickle, and
 joblib < 1.6 reads it with a plain ``pickle.load`` that no ``find_class`` restricts. joblib
-is used only to open a compressed file; what it unpickles never depends on its version.
+only opens a compressed file here and unpickles nothing, so its version does not matter to
+what may run (pyproject pins the tested range of that helper).
 """
 
 from __future__ import annotations
