@@ -15,10 +15,11 @@ from pipeline.quality.metrics import (
     hand_object_gap,
     jitter,
     penetration_depth,
+    rotation_jitter,
 )
 from pipeline.quality.posed import family_of, frame_tensors, pose_clip
 from pipeline.quality.self_contact import self_penetration, torso_radius
-from pipeline.quality.surface import SurfaceSample, layer_surface
+from pipeline.quality.surface import SurfaceSample, quality_surface
 
 BODY_JOINTS = 22  # the joints shared by SMPL-H and SMPL-X: jitter is measured on these
 HAND_RELEASE = 0.10  # m: a hand farther than this from the object is not in contact (c_i = 0)
@@ -43,11 +44,15 @@ def clip_quality(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
     hand_object_gap_m (mean over both hands' contact frames; ``hand_contact`` (T,2) bool
     overrides the frames, default: where the hand is within 0.10 m), hand_contact_frames,
     jitter_joints (22 body joints, m/s^2), jitter_object (translation, m/s^2),
+    jitter_object_rotation (rad/s^2),
     foot_sliding_m (on the marker set's ``foot_contact`` markers when ``markers`` is given,
     else on the surface sample's foot vertices), self_penetration_m (forearms and hands in
     the torso capsule, `pipeline.quality.self_contact`), and with ``markers`` jitter_markers.
+    The figures are taken on `quality_surface` (every hand vertex, a fixed body sample), so
+    that figures of raw, corrected and augmented clips compare like with like; ``surface``
+    is for tests that compare it with another sample.
     """
-    surface = surface or layer_surface(layer)
+    surface = surface or quality_surface(layer)
     sdf = ObjectSDF(object_assets, device=layer.v_template.device)
     posed = pose_clip(frames, betas, layer, surface, sdf)
     sd = posed.signed_distance
@@ -66,6 +71,7 @@ def clip_quality(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
         "hand_contact_frames": float(n_contact),
         "jitter_joints": jitter(posed.joints[:, :BODY_JOINTS], fps),
         "jitter_object": jitter(posed.object_translation[:, None], fps),
+        "jitter_object_rotation": rotation_jitter(posed.object_rotation, fps),
         "self_penetration_m": self_penetration(posed.vertices, posed.joints, surface,
                                                torso_radius(posed.vertices, posed.joints, surface)),
     }

@@ -4,7 +4,8 @@ Penetration and contact ratio follow the paper (Table 2): penetration is, per fr
 largest penetration depth (the maximum of the negative signed distances of the human
 vertices to the object surface), averaged over the clip; contact ratio is the fraction of
 human vertices within a distance threshold of the object, averaged over the clip. Jitter
-is the mean acceleration magnitude; foot sliding is the OMOMO / InterAct FS figure; the
+is the mean acceleration magnitude (of points, or the angular acceleration of a rotation
+track); foot sliding is the OMOMO / InterAct FS figure; the
 hand-object gap is how far the hand stays off the object where it should touch.
 Distances are in metres, times in frames unless an ``fps`` is given.
 """
@@ -12,6 +13,8 @@ Distances are in metres, times in frames unless an ``fps`` is given.
 from __future__ import annotations
 
 import torch
+
+from pipeline.geometry.rotations import matrix_to_axis_angle
 
 CONTACT_THRESHOLD = 0.02  # m: BEHAVE's contact threshold, the paper's epsilon
 FOOT_HEIGHT = 0.04  # m: FS counts foot points lower than this above the floor
@@ -50,6 +53,17 @@ def jitter(positions: torch.Tensor, fps: float) -> float:
         return 0.0
     accel = positions[2:] - 2.0 * positions[1:-1] + positions[:-2]
     return float(torch.linalg.vector_norm(accel, dim=-1).mean() * fps**2)
+
+
+def rotation_jitter(rotations: torch.Tensor, fps: float) -> float:
+    """Mean angular acceleration magnitude (rad/s^2) of rotations (T,3,3) sampled at ``fps``;
+    0 below 3 frames. The angular velocity between frames i and i+1 is the axis-angle of
+    R_{i+1} R_i^T (world frame) times ``fps``; its frame-to-frame change times ``fps`` is the
+    acceleration."""
+    if rotations.shape[0] < 3:
+        return 0.0
+    step = matrix_to_axis_angle(rotations[1:] @ rotations[:-1].transpose(-1, -2))  # (T-1,3) rad per frame
+    return float(torch.linalg.vector_norm(step[1:] - step[:-1], dim=-1).mean() * fps**2)
 
 
 def foot_sliding(foot_points: torch.Tensor, height: float = FOOT_HEIGHT, up: int = 1) -> float:

@@ -17,9 +17,15 @@ from pipeline.body.skinning import SubsetSkinner, full_pose
 from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.quality.distances import ObjectSDF
 from pipeline.quality.surface import SurfaceSample
+from schemas.shards import OBJECT_SCALE
 
 POSE_KEYS = ("body/transl", "body/global_orient", "body/body_pose", "body/left_hand_pose",
              "body/right_hand_pose", "object/rotation", "object/translation")
+
+
+def pose_frames(frames: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays of ``frames`` that pose a clip: `POSE_KEYS`, and ``object/scale`` where present."""
+    return {k: frames[k] for k in (*POSE_KEYS, OBJECT_SCALE) if k in frames or k in POSE_KEYS}
 
 
 def family_of(layer) -> str:
@@ -44,13 +50,18 @@ def check_frames(frames: dict[str, np.ndarray]) -> int:
             raise ValueError(f"clip frames: {key} has shape {tuple(np.shape(frames[key]))}, expected {want}")
         if not np.isfinite(np.asarray(frames[key])).all():
             raise ValueError(f"clip frames: {key} holds NaN or inf values; expected finite poses")
+    if OBJECT_SCALE in frames:
+        scale = np.asarray(frames[OBJECT_SCALE])
+        if scale.shape != (n,) or not (np.isfinite(scale).all() and (scale > 0).all()):
+            raise ValueError(f"clip frames: {OBJECT_SCALE} has shape {scale.shape} (min "
+                             f"{scale.min() if scale.size else 'none'}); expected ({n},) positive finite scales")
     return n
 
 
 def frame_tensors(frames: dict[str, np.ndarray], dtype=torch.float32, device="cpu") -> dict[str, torch.Tensor]:
-    """The pose arrays of ``frames`` as tensors."""
+    """The pose arrays of ``frames`` (`pose_frames`) as tensors."""
     check_frames(frames)
-    return {k: torch.as_tensor(np.asarray(frames[k]), dtype=dtype, device=device) for k in POSE_KEYS}
+    return {k: torch.as_tensor(np.asarray(v), dtype=dtype, device=device) for k, v in pose_frames(frames).items()}
 
 
 def local_rotations(tensors: dict[str, torch.Tensor], family: str) -> torch.Tensor:
@@ -80,5 +91,7 @@ def pose_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, surface: 
         verts, joints = skinner(torch.as_tensor(np.asarray(betas), dtype=dtype, device=t["body/transl"].device),
                                 full_pose(t, family_of(layer)), t["body/transl"])
         rot = axis_angle_to_matrix(t["object/rotation"])
-        sd = sdf(verts.to(sdf.values.dtype), rot.to(sdf.values.dtype), t["object/translation"].to(sdf.values.dtype))
+        scale = t.get(OBJECT_SCALE)
+        sd = sdf(verts.to(sdf.values.dtype), rot.to(sdf.values.dtype), t["object/translation"].to(sdf.values.dtype),
+                 scale=None if scale is None else scale.to(sdf.values.dtype))
     return PosedClip(verts, joints, rot, t["object/translation"], sd)

@@ -12,7 +12,7 @@ import math
 from collections.abc import Sequence
 
 TABLE_FIGURES = ("penetration_m", "contact_ratio", "hand_object_gap_m", "jitter_joints", "jitter_object",
-                 "foot_sliding_m", "self_penetration_m")
+                 "jitter_object_rotation", "foot_sliding_m", "self_penetration_m")
 GAP = "hand_object_gap_m"
 
 

@@ -24,6 +24,7 @@ WRISTS = (20, 21)  # left, right: the parents of each hand's finger chains in bo
 FEET = (7, 8, 10, 11)  # ankles and feet (toes) in both families
 TORSO = (0, 3, 6, 9)  # pelvis, spine1-3
 FOREARMS = (18, 19)  # elbows: the joints that carry the forearms
+QUALITY_BODY_VERTICES = 1000  # body samples off the hands of the quality figures' sample
 
 
 def hand_joint_ids(n_joints: int) -> tuple[list[int], list[int]]:
@@ -124,3 +125,10 @@ def layer_surface(layer, n_body: int = 1000, n_hand: int | None = None) -> Surfa
     template = np.ascontiguousarray(layer.v_template.detach().cpu().numpy(), dtype=np.float64)
     weights = np.ascontiguousarray(layer.lbs_weights.detach().cpu().numpy(), dtype=np.float64)
     return _cached(template.tobytes(), template.shape, weights.tobytes(), weights.shape, n_body, n_hand)
+
+
+def quality_surface(layer) -> SurfaceSample:
+    """The one sample every quality figure is taken on: every hand vertex and
+    ``QUALITY_BODY_VERTICES`` farthest-point samples of the rest (not a knob: figures of
+    different stages must be taken on the same vertices to compare)."""
+    return layer_surface(layer, QUALITY_BODY_VERTICES)

@@ -9,7 +9,7 @@ from pipeline.quality import clip_quality
 from tests.optim.scenes import with_artifacts
 
 FIGURES = ("penetration_m", "contact_ratio", "hand_object_gap_m", "hand_contact_frames", "jitter_joints",
-           "jitter_object", "self_penetration_m", "foot_sliding_m", "jitter_markers")
+           "jitter_object", "jitter_object_rotation", "self_penetration_m", "foot_sliding_m", "jitter_markers")
 
 
 def test_figures_of_a_clean_clip(ball):

@@ -5,6 +5,7 @@ import math
 import pytest
 import torch
 
+from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.quality.metrics import (
     contact_indicator,
     contact_ratio,
@@ -12,6 +13,7 @@ from pipeline.quality.metrics import (
     hand_object_gap,
     jitter,
     penetration_depth,
+    rotation_jitter,
 )
 
 
@@ -42,6 +44,17 @@ def test_jitter_of_a_constant_acceleration_is_that_acceleration():
     x[:, 0, 1] = 0.5 * a * t**2
     assert jitter(x, fps) == pytest.approx(a, rel=1e-6)
     assert jitter(x[:2], fps) == 0.0
+
+
+def test_rotation_jitter_of_a_constant_angular_acceleration_is_that_acceleration():
+    fps, alpha = 30.0, 3.0  # rad/s^2 about a fixed axis; a constant spin adds nothing
+    t = torch.arange(40, dtype=torch.float64) / fps
+    axis = torch.tensor([0.6, 0.0, 0.8], dtype=torch.float64)
+    spinning = axis_angle_to_matrix(axis * (1.5 * t)[:, None])
+    assert rotation_jitter(spinning, fps) == pytest.approx(0.0, abs=1e-6)
+    speeding = axis_angle_to_matrix(axis * (0.5 * alpha * t**2)[:, None])
+    assert rotation_jitter(speeding, fps) == pytest.approx(alpha, rel=1e-5)
+    assert rotation_jitter(speeding[:2], fps) == 0.0
 
 
 def test_foot_sliding_weights_low_points_and_ignores_lifted_ones():
