@@ -179,9 +179,10 @@ def _plain_npz(path: Path, family: str, pad_shapedirs: bool = False) -> Path:
     if path.suffix == ".npz" and named and not needs_pad and not _has_object_arrays(path):
         return path
     digest = hashlib.sha256(f"{path.resolve()}:{path.stat().st_mtime_ns}:{needs_pad}".encode()).hexdigest()[:16]
-    out = Path(tempfile.gettempdir()) / "interact-body-models" / f"{prefix}_{path.parent.name}-{path.stem}-{digest}.npz"
-    if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
+    out = _private_cache() / f"{prefix}_{path.parent.name}-{path.stem}-{digest}.npz"
+    # smplx opens the copy with allow_pickle=True: a copy holding an object array (planted,
+    # or damaged) is rebuilt from the model file, never handed over.
+    if not out.exists() or _has_object_arrays(out):
         arrays = {}
         for key, value in _load_cached(str(path)).items():
             if hasattr(value, "toarray"):
@@ -197,6 +198,17 @@ def _plain_npz(path: Path, family: str, pad_shapedirs: bool = False) -> Path:
         np.savez(tmp, **arrays)
         os.replace(tmp, out)
     return out
+
+
+def _private_cache() -> Path:
+    """This user's folder of converted model copies (mode 0700, refused if someone else owns it)."""
+    folder = Path(tempfile.gettempdir()) / f"interact-body-models-{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    info = folder.stat()
+    if info.st_uid != os.getuid() or info.st_mode & 0o077:
+        raise PermissionError(f"{folder}: the body-model cache must be this user's alone (mode 0700); "
+                              "remove it and rerun")
+    return folder
 
 
 def _has_object_arrays(path: Path) -> bool:

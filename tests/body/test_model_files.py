@@ -127,3 +127,36 @@ def test_amass_style_smplh_npz(tmp_path, body_models_root, n_betas):
         reference.shapedirs[..., n_betas:] = 0.0
     v_amass, v_ref = _pose_both(amass, reference, "smplh", 16, seed=1)
     assert (v_amass - v_ref).abs().max().item() < 1e-9
+
+
+class _Plant:
+    """Pickles to a call that creates a marker file (what a planted cache copy would run)."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_planted_cache_copy_is_rebuilt_not_loaded(tmp_path, body_models_root):
+    """smplx opens converted copies with allow_pickle=True; the copies lived in a folder any
+    user could write (/tmp/interact-body-models). A copy with an object array in it is rebuilt
+    from the model file, and the cache folder is this user's alone (mode 0700)."""
+    from pipeline.body.models import _has_object_arrays, _plain_npz
+
+    data = dict(np.load(body_models_root / "smplh" / "SMPLH_FEMALE.npz"))
+    (tmp_path / "smplh" / "female").mkdir(parents=True)
+    model = tmp_path / "smplh" / "female" / "model.npz"
+    np.savez(model, **data)
+    copy = _plain_npz(model, "smplh", pad_shapedirs=True)
+    assert copy != model and (copy.parent.stat().st_mode & 0o077) == 0
+    marker = tmp_path / "planted-code-ran"
+    planted = dict(np.load(copy))
+    planted["kintree_table"] = np.array([_Plant(marker)], dtype=object)
+    np.savez(copy, **planted)
+    assert _has_object_arrays(copy)
+    again = _plain_npz(model, "smplh", pad_shapedirs=True)
+    assert again == copy and not _has_object_arrays(again)
+    body_layer(tmp_path, "smplh", "female", num_betas=16, dtype=torch.float64)
+    assert not marker.exists()
