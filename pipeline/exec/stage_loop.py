@@ -91,6 +91,7 @@ def run_sequence_stage(
     rejects.
     """
     reader = StageReader(in_dir, source=source)
+    reader.check_shards()
     if not reader.seq_ids:
         raise NothingWritten(stage, source, str(out_dir), 0, {})
     skip = skip or {}

@@ -297,10 +297,11 @@ def _rows_table(rows: list[dict[str, Any]]) -> pa.Table:
 class StageReader:
     """Lazy view of one stage output: index in memory, frames read per window on demand.
 
-    Opening checks the shards (`ShardIntegrityError`, naming shard, array and clip): every
-    ``seq_id`` unique, frame ranges disjoint and inside every frame array, every shard index
-    intact with all its chunks present; each chunk's checksum is checked when it is read.
-    With ``source``, an output whose manifest names another source is refused
+    Damage is a `ShardIntegrityError` naming shard, array and clip. Opening checks the index:
+    every ``seq_id`` unique, frame ranges disjoint and inside every frame array. A shard's
+    index (checksum, every chunk present and inside the file) is checked when the shard is
+    first read, or for all shards at once by `check_shards`; each chunk's checksum when it is
+    read. With ``source``, an output whose manifest names another source is refused
     (`InputSourceError`).
     """
 
@@ -325,6 +326,10 @@ class StageReader:
         lengths = {n: _array_length(self.path / FRAMES / n) for n in self._array_names}
         check_frame_ranges(ids, self._start, self._stop, self.index.column("n_frames").to_numpy(), lengths,
                            str(self.path))
+
+    def check_shards(self) -> None:
+        """Check every shard index of every frame array now (a stage does before any work);
+        the error names the clip whose rows are damaged."""
         for name in self._array_names:
             reader = WindowReader(self.path / FRAMES / name, self._clip_at)
             try:

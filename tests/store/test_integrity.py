@@ -46,6 +46,19 @@ def assert_names(err: pytest.ExceptionInfo, out: Path, array: str, clip: str) ->
     assert (err.value.shard, err.value.clip) == (str(out), clip)
 
 
+def assert_scan_and_read_fail(out: Path, match: str, first_row: int) -> None:
+    """`check_shards` (what a stage runs before any work) names the clip owning the damaged
+    rows; reading that clip names it as the clip being read."""
+    reader = StageReader(out)  # the index itself is intact
+    with pytest.raises(ShardIntegrityError, match=match) as err:
+        reader.check_shards()
+    clip = clip_at(out, first_row)
+    assert_names(err, out, f"frames.zarr/{ARRAY}", clip)
+    with pytest.raises(ShardIntegrityError, match=match) as err:
+        reader.frames(clip, [ARRAY])
+    assert_names(err, out, f"frames.zarr/{ARRAY}", clip)
+
+
 def edit_index(out: Path, change) -> None:
     rows = read_table(out / "sequences.parquet").to_pylist()
     change(rows)
@@ -79,9 +92,7 @@ def test_missing_shard_file_is_an_error_not_zeros(shard):
     """Guards: a deleted shard file came back as zeros (markers off by 0.9 m, stage exit 0)."""
     out, _ = shard
     shard_file(out, 1).unlink()
-    with pytest.raises(ShardIntegrityError, match=r"shard file c/1/0 is missing") as err:
-        StageReader(out)
-    assert_names(err, out, f"frames.zarr/{ARRAY}", clip_at(out, 256))
+    assert_scan_and_read_fail(out, r"shard file c/1/0 is missing", 256)
 
 
 def test_missing_chunk_inside_a_shard_is_an_error(shard):
@@ -97,9 +108,7 @@ def test_missing_chunk_inside_a_shard_is_an_error(shard):
     body = index.astype("<u8").tobytes()
     raw[-(per_shard * 16 + 4):] = body + google_crc32c.value(body).to_bytes(4, "little")
     path.write_bytes(bytes(raw))
-    with pytest.raises(ShardIntegrityError, match=r"chunk of rows \[96, 128\) is missing") as err:
-        StageReader(out)
-    assert_names(err, out, f"frames.zarr/{ARRAY}", clip_at(out, 96))
+    assert_scan_and_read_fail(out, r"chunk of rows \[96, 128\) is missing", 96)
 
 
 def test_flipped_bytes_fail_the_checksum(shard):
@@ -109,7 +118,8 @@ def test_flipped_bytes_fail_the_checksum(shard):
     raw = bytearray(path.read_bytes())
     raw[40] ^= 0xFF  # inside the chunk data at the start of the file (chunk 1 starts later)
     path.write_bytes(bytes(raw))
-    reader = StageReader(out)  # the index is intact: the damage shows when the chunk is read
+    reader = StageReader(out)
+    reader.check_shards()  # the shard index is intact: the damage shows when the chunk is read
     first = seqs[0][0]["seq_id"]
     with pytest.raises(ShardIntegrityError, match="crc32c checksum mismatch") as err:
         reader.frames(first, [ARRAY])
@@ -124,9 +134,7 @@ def test_truncated_shard_file_is_named(shard):
     path = shard_file(out, 1)
     raw = path.read_bytes()
     path.write_bytes(raw[: len(raw) // 2])
-    with pytest.raises(ShardIntegrityError, match="c/1/0: index checksum mismatch") as err:
-        StageReader(out)
-    assert_names(err, out, f"frames.zarr/{ARRAY}", clip_at(out, 256))
+    assert_scan_and_read_fail(out, "c/1/0: index checksum mismatch", 256)
 
 
 def test_truncated_chunk_is_named(shard):
@@ -138,9 +146,7 @@ def test_truncated_chunk_is_named(shard):
     index_bytes = (256 // 32) * 16 + 4
     data, index = raw[:-index_bytes], raw[-index_bytes:]
     path.write_bytes(data[:-10] + index)  # the last chunk loses its last 10 bytes
-    with pytest.raises(ShardIntegrityError, match=r"c/0/0: chunk of rows \[224, 256\) lies past the file's") as err:
-        StageReader(out)
-    assert_names(err, out, f"frames.zarr/{ARRAY}", clip_at(out, 224))
+    assert_scan_and_read_fail(out, r"c/0/0: chunk of rows \[224, 256\) lies past the file's", 224)
 
 
 def test_overlapping_frame_ranges_are_refused(shard):
