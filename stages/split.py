@@ -49,7 +49,7 @@ def split(
     cfg = params.split
     reader, src, out = open_input(params, "split", "annotate", source, in_dir, out_dir, force)
     try:
-        clips = as_clips(reader.index.select([c for c in ("seq_id", "source", "object", "parent_id")
+        clips = as_clips(reader.index.select([c for c in ("seq_id", "source", "object", "parent_id", "official_name")
                                               if c in reader.index.column_names]))
     except ValueError as err:
         fail(f"{src / 'sequences.parquet'}: {err}")

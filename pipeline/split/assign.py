@@ -54,6 +54,7 @@ class Clip:
     source: str
     object: str
     parent_id: str | None = None  # the clip an augmented clip was made from
+    official_name: str | None = None  # the clip's name in the official InterAct release
 
     @property
     def native_name(self) -> str:
@@ -87,15 +88,14 @@ def as_clips(clips: Any) -> list[Clip]:
             missing = [k for k in ("seq_id", "source", "object") if k not in c]
             if missing:
                 raise ValueError(f"clip {i}: missing field(s) {missing}; expected seq_id, source, object[, parent_id]")
-            row = (c["seq_id"], c["source"], c["object"], c.get("parent_id"))
+            row = (c["seq_id"], c["source"], c["object"], c.get("parent_id"), c.get("official_name"))
         else:
             row = tuple(c)
             if len(row) not in (3, 4):
                 raise ValueError(f"clip {i}: expected (seq_id, source, object[, parent_id]), found {c!r}")
-            row = row + (None,) * (4 - len(row))
-        parent = row[3]
-        parent = None if parent is None or parent != parent or parent == "" else str(parent)  # NaN, '' -> None
-        out.append(Clip(str(row[0]), str(row[1]), str(row[2]), parent))
+            row = row + (None,) * (5 - len(row))
+        parent, official = (None if v is None or v != v or v == "" else str(v) for v in row[3:5])  # NaN, '' -> None
+        out.append(Clip(str(row[0]), str(row[1]), str(row[2]), parent, official))
     return out
 
 
@@ -126,9 +126,13 @@ def read_official_list(path: str | os.PathLike) -> list[str]:
     return [ln.strip() for ln in Path(path).read_text(encoding="utf-8").splitlines() if ln.strip()]
 
 
+def _names(clip: Clip) -> set[str]:
+    # An entry with a '/' names a seq_id; one without the native or the official clip name.
+    return {clip.seq_id, clip.native_name} | ({clip.official_name} if clip.official_name else set())
+
+
 def _listed(clip: Clip, names: set[str]) -> bool:
-    # An entry with a '/' names a seq_id; one without names the native clip name.
-    return clip.seq_id in names or clip.native_name in names
+    return bool(_names(clip) & names)
 
 
 def assign_splits(clips: Any, task: str, seed: int = 0, ratios: Mapping[str, float] | None = None,
@@ -176,7 +180,7 @@ def assign_splits(clips: Any, task: str, seed: int = 0, ratios: Mapping[str, flo
 def unmatched_official(clips: Any, official_test: Iterable[str]) -> list[str]:
     """Names of ``official_test`` that match no clip (report them: a cut or naming mismatch)."""
     clips = as_clips(clips)
-    known = {c.seq_id for c in clips} | {c.native_name for c in clips}
+    known = set().union(*(_names(c) for c in clips)) if clips else set()
     return sorted(set(official_test) - known)
 
 

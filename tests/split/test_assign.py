@@ -215,3 +215,19 @@ def test_split_columns_hold_every_task():
     assert set(cols) == {c.seq_id for c in clips}
     for task in TASKS:
         assert {sid: c[f"split_{task}"] for sid, c in cols.items()} == assign_splits(clips, task, seed=1)
+
+
+def test_official_list_matches_the_official_clip_name():
+    """InterAct's test_seq.txt names clips as the official release does (official_name, e.g.
+    InterCap 'Sub01_Object02_Seg_1_skateboard_380'); our seq_id may differ."""
+    ours = Clip("intercap/Sub01_Object02_Seg_1_skateboard_c2", "intercap", "skateboard",
+                official_name="Sub01_Object02_Seg_1_skateboard_380")
+    other = Clip("intercap/Sub01_Object02_Seg_2_skateboard_c0", "intercap", "skateboard",
+                 official_name="Sub01_Object02_Seg_2_skateboard_0")
+    listed = ["Sub01_Object02_Seg_1_skateboard_380"]
+    splits = assign_splits([ours, other], "t2i", official_test=listed)
+    assert splits == {ours.seq_id: "test", other.seq_id: "train"}
+    assert unmatched_official([ours, other], listed) == []
+    rows = [{"seq_id": ours.seq_id, "source": "intercap", "object": "skateboard",
+             "official_name": ours.official_name}]
+    assert as_clips(rows)[0].official_name == ours.official_name
