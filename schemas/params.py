@@ -11,20 +11,16 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
-# annotate / split are defined beside the code that reads them (one definition each)
-from pipeline.split.config import SplitParams
-from pipeline.text.config import AnnotateParams
 from schemas.agree import SettingsConflict, at_most
+from schemas.annotate import AnnotateParams
 from schemas.optim import AugmentParams, CorrectParams, FilterParams
+from schemas.section import _Section
+from schemas.split import SplitParams
 
 SOURCE_NAMES = ("grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd")
 TASKS = ("t2i", "a2i", "o2h", "h2o", "p2f", "imitation")
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", validate_default=True)
 
 
 class SourceParams(_Section):

@@ -32,7 +32,6 @@ import torch
 
 from pipeline.body.skinning import FixedShapeSkinning, SubsetSkinner
 from pipeline.optim import losses
-from pipeline.optim.config import AugmentParams
 from pipeline.optim.loop import minimise
 from pipeline.optim.parametrisation import BODY_JOINTS, BodyPose
 from pipeline.optim.runtime import ClipContext, prepare
@@ -40,6 +39,7 @@ from pipeline.quality.clip import clip_quality
 from pipeline.quality.distances import posed_object_points
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.quality.surface import layer_surface
+from schemas.optim import AugmentParams
 
 CHUNK_FRAMES = 16  # frames per block of the vertex-to-object-point distance search
 

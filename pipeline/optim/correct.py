@@ -15,7 +15,6 @@ import time
 import numpy as np
 
 from pipeline.geometry.rotations import matrix_to_axis_angle
-from pipeline.optim.config import CorrectParams
 from pipeline.optim.full_body import full_body_correction
 from pipeline.optim.hand_limits import load_hand_limits
 from pipeline.optim.hands import hand_correction
@@ -23,6 +22,7 @@ from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.quality.surface import hand_joint_ids, layer_surface
+from schemas.optim import CorrectParams
 
 
 def _copy(frames: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

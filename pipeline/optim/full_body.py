@@ -31,13 +31,13 @@ import torch
 
 from pipeline.body.skinning import FixedShapeSkinning, SubsetSkinner
 from pipeline.optim import losses
-from pipeline.optim.config import CorrectParams
 from pipeline.optim.loop import LoopResult, minimise
 from pipeline.optim.parametrisation import BodyPose, ObjectPose
 from pipeline.optim.runtime import ClipContext
 from pipeline.quality.distances import object_frame, posed_object_points
 from pipeline.quality.metrics import contact_indicator
 from pipeline.quality.surface import SurfaceSample
+from schemas.optim import CorrectParams
 
 FOOT_JOINTS = (7, 8, 10, 11)
 CANDIDATE_MARGIN = 0.05  # m beyond the release distance

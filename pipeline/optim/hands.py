@@ -18,13 +18,13 @@ import torch
 from pipeline.body.skinning import SubsetSkinner
 from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.optim import losses
-from pipeline.optim.config import CorrectParams
 from pipeline.optim.hand_limits import HandLimits
 from pipeline.optim.loop import LoopResult, minimise
 from pipeline.optim.runtime import ClipContext
 from pipeline.optim.skinning import HandSkinning
 from pipeline.quality.metrics import contact_indicator
 from pipeline.quality.surface import SurfaceSample
+from schemas.optim import CorrectParams
 
 
 def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: torch.Tensor, transl: torch.Tensor,

@@ -98,8 +98,10 @@ class WindowReader:
             self._zero_key = "/".join("0" for _ in self.shape[1:])
             self._fds: dict[int, int | None] = {}
             self._index: dict[int, np.ndarray | None] = {}
+            self._entries: dict[int, list[tuple[int, int] | None] | None] = {}  # python ints: fast to index
             self._zstd = zstandard.ZstdDecompressor()
             self._chunk_nbytes = int(np.prod(self._chunk_shape)) * self.dtype.itemsize
+            self._le_dtype = self.dtype.newbyteorder("<")
             self._index_nbytes = self._per_shard * 16 + _CRC  # (offset, nbytes) uint64 pairs + crc32c
         else:
             self._zarr = zarr.open_array(str(self.path), mode="r")
@@ -136,28 +138,35 @@ class WindowReader:
 
     def _chunk(self, chunk: int, row: int) -> np.ndarray:
         shard, inner = divmod(chunk, self._per_shard)
-        index = self._shard_index(shard, row)
-        if index is None or index[inner, 0] == _MISSING:
+        entries = self._entries.get(shard)
+        if entries is None:
+            self._shard_index(shard, row)
+            entries = self._entries[shard]
+        entry = entries[inner] if entries is not None else None
+        if entry is None:
             return np.full(self._chunk_shape, self.fill_value, dtype=self.dtype)
-        offset, nbytes = index[inner]
-        raw = os.pread(self._fds[shard], int(nbytes), int(offset))
-        rows = f"chunk of rows [{chunk * self.chunk_frames}, {(chunk + 1) * self.chunk_frames})"
-        where = f"{rows} in shard file {self._shard_file(shard).relative_to(self.path)}"
+        offset, nbytes = entry
+        raw = os.pread(self._fds[shard], nbytes, offset)
         if len(raw) != nbytes:
-            raise self._damaged(row, f"{where}: {len(raw)} of its {nbytes} bytes (truncated)")
+            raise self._bad_chunk(row, chunk, shard, f"{len(raw)} of its {nbytes} bytes (truncated)")
         data = raw
         if self._checksums:
             data = memoryview(raw)[:-_CRC]
             if google_crc32c.value(data) != int.from_bytes(raw[-_CRC:], "little"):
-                raise self._damaged(row, f"{where}: crc32c checksum mismatch (bytes changed on disk)")
+                raise self._bad_chunk(row, chunk, shard, "crc32c checksum mismatch (bytes changed on disk)")
         try:
             decoded = self._zstd.decompress(data, max_output_size=self._chunk_nbytes)
         except zstandard.ZstdError as err:
-            raise self._damaged(row, f"{where}: cannot be decompressed ({err})") from None
+            raise self._bad_chunk(row, chunk, shard, f"cannot be decompressed ({err})") from None
         if len(decoded) != self._chunk_nbytes:
-            raise self._damaged(row, f"{where}: decodes to {len(decoded)} bytes, expected {self._chunk_nbytes}")
+            raise self._bad_chunk(row, chunk, shard, f"decodes to {len(decoded)} bytes, expected {self._chunk_nbytes}")
         self.chunks_read += 1
-        return np.frombuffer(decoded, dtype=self.dtype.newbyteorder("<")).reshape(self._chunk_shape)
+        return np.frombuffer(decoded, dtype=self._le_dtype).reshape(self._chunk_shape)
+
+    def _bad_chunk(self, row: int, chunk: int, shard: int, problem: str) -> ShardIntegrityError:
+        lo = chunk * self.chunk_frames
+        name = self._shard_file(shard).relative_to(self.path)
+        return self._damaged(row, f"chunk of rows [{lo}, {lo + self.chunk_frames}) in shard file {name}: {problem}")
 
     def _shard_index(self, shard: int, row: int) -> np.ndarray | None:
         if shard in self._index:
@@ -168,7 +177,7 @@ class WindowReader:
             if self._checksums:
                 raise self._damaged(row, f"shard file {name} is missing (rows [{shard * self.shard_frames}, "
                                          f"{min((shard + 1) * self.shard_frames, self.shape[0])}) of the array)")
-            self._fds[shard], self._index[shard] = None, None
+            self._fds[shard], self._index[shard], self._entries[shard] = None, None, None
             return None
         fd = os.open(key, os.O_RDONLY)
         try:
@@ -177,6 +186,7 @@ class WindowReader:
             os.close(fd)
             raise
         self._fds[shard], self._index[shard] = fd, index
+        self._entries[shard] = [None if o == int(_MISSING) else (o, n) for o, n in index.tolist()]
         return index
 
     def _read_index(self, fd: int, shard: int, row: int, name: Path) -> np.ndarray:
@@ -213,6 +223,7 @@ class WindowReader:
                     os.close(fd)
             self._fds.clear()
             self._index.clear()
+            self._entries.clear()
 
     def __del__(self):
         try:
