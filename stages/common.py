@@ -8,6 +8,7 @@ import sys
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import NoReturn
 
 import typer
 from rich.console import Console
@@ -39,7 +40,7 @@ def params_or_exit(path: Path) -> Params:
         raise typer.Exit(2) from None
 
 
-def fail(message: str, code: int = 1) -> None:
+def fail(message: str, code: int = 1) -> NoReturn:
     """Stop a stage with a message that says what is wrong and what to do."""
     # escaped: messages quote paths and commands (`pip install -e '.[ray]'`), not markup
     console.print(f"[red]error:[/red] {escape(message)}", highlight=False)

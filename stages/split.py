@@ -15,13 +15,13 @@ import typer
 
 from pipeline.split.assign import (
     SPLITS,
-    TASKS,
     as_clips,
     read_official_list,
     split_columns,
     unmatched_held_out,
     unmatched_official,
 )
+from schemas.split import TASKS
 from stages.annotate import copy_with_columns, open_input
 from stages.common import (
     FORCE_OPTION,

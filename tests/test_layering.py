@@ -54,6 +54,7 @@ PLANTED = {
     "pipeline/synth/_planted.py": "import pipeline.sources.common\n",
     "stages/_planted_stage.py": "import stages.render\n",
     "schemas/_planted.py": "import stages.common\n",
+    "schemas/_planted_library.py": "import pipeline.geometry.rotations\n",
 }
 
 

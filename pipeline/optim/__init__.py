@@ -6,8 +6,8 @@ their knobs in `schemas.optim` (the params.yaml sections correct, augment, filte
 """
 
 from pipeline.optim.augment import augment_clip
-from pipeline.optim.config import AugmentParams, CorrectParams, FilterParams
 from pipeline.optim.correct import correct_clip
 from pipeline.optim.filter import filter_clip
+from schemas.optim import AugmentParams, CorrectParams, FilterParams
 
 __all__ = ["AugmentParams", "CorrectParams", "FilterParams", "augment_clip", "correct_clip", "filter_clip"]

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from pipeline.optim.config import FilterParams
+from schemas.optim import FilterParams
 
 
 def filter_clip(frames: dict[str, np.ndarray], report: dict, params: FilterParams | None = None) -> str | None:

@@ -25,7 +25,6 @@ from pipeline.release.index import passthrough_types, release_row, typed_index
 from pipeline.release.inputs import SourceInput, layout_mismatch, open_source, reference_layout
 from pipeline.release.keys import RULE, SEPARATOR, release_keys
 from pipeline.release.moments import RunningMoments, moments
-from pipeline.split.assign import TASKS
 from pipeline.store import StageWriter
 from pipeline.store.atomic import atomic_dir
 from pipeline.store.output import check_output_dir
@@ -39,6 +38,7 @@ from schemas.release import (
     split_column,
 )
 from schemas.shards import StageManifest
+from schemas.split import TASKS
 
 INTERACT, INTERACT_X = "InterAct", "InterAct-X"
 NORMALISATION = "normalisation"

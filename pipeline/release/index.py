@@ -12,8 +12,8 @@ from typing import Any
 import pyarrow as pa
 from pydantic import ValidationError
 
-from pipeline.split.assign import TASKS
 from schemas.release import ReleaseRow, split_column
+from schemas.split import TASKS
 
 _STR, _LIST = pa.string(), pa.list_(pa.string())
 INDEX_SCHEMA = pa.schema(

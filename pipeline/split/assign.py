@@ -28,24 +28,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-TASKS = ("t2i", "a2i", "o2h", "h2o", "p2f")
-# Test share of the random splits (supplementary, per task).
-TEST_RATIOS: dict[str, float] = {"t2i": 1 / 10, "a2i": 1 / 10, "h2o": 1 / 11, "p2f": 1 / 10}
+from schemas.split import PAPER_O2H_TEST_OBJECTS, TASKS, TEST_RATIOS
+
 SPLIT_OF_TASK = {"a2i": "t2i"}  # tasks that share another task's split exactly
 SPLITS = ("train", "val", "test")
-
-# Held-out test objects of o2h per source (supplementary, table "Data split for the task of
-# object-conditioned human generation"; its 'neuraldome' is HODome). Names are compared
-# by `object_key`.
-PAPER_O2H_TEST_OBJECTS: dict[str, tuple[str, ...]] = {
-    "behave": ("trashbin", "boxlarge", "tablesmall", "yogaball"),
-    "chairs": ("15", "17", "24", "25"),
-    "grab": ("phone", "cup", "teapot", "spherelarge"),
-    "imhd": ("chair", "skateboard", "golf", "tennis"),
-    "intercap": ("chair", "toolbox", "umbrella", "cup"),
-    "hodome": ("bigsofa", "box", "talltable", "desk"),
-    "omomo": ("smalltable", "whitechair", "suitcase", "tripod", "mop"),
-}
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,8 @@
 
 ``annotations`` reads human annotation files; ``attach`` decides which texts belong to which
 clip (user segments, source texts, synthetic fixture texts, augmented clips inheriting);
-``labels`` holds the action vocabulary and the verb rule; ``offline`` (embeddings + rule)
+``labels`` holds the verb rule; ``offline`` (embeddings + rule)
 and ``llm`` (an OpenAI-compatible endpoint through ``chat`` and ``cache``) are the backends,
-built from ``config.AnnotateParams`` by ``backends.make_annotator``; ``records`` is what they
+built from ``schemas.annotate.AnnotateParams`` by ``backends.make_annotator``; ``records`` is what they
 return, and ``clip_columns`` turns it into index columns, per-text rows and figures.
 """

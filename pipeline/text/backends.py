@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pipeline.text.cache import ResponseCache
 from pipeline.text.chat import ChatClient
-from pipeline.text.config import AnnotateParams
 from pipeline.text.embedding import SentenceEncoder
 from pipeline.text.llm import LLMAnnotator
 from pipeline.text.offline import OfflineAnnotator
 from pipeline.text.records import Annotator
+from schemas.annotate import AnnotateParams
 
 
 def make_offline(params: AnnotateParams) -> OfflineAnnotator:

@@ -1,4 +1,5 @@
-"""The action vocabulary and the keyword rule: the label of a text's first known verb.
+"""The keyword rule: the label of a text's first known verb (the vocabulary, `ACTION_LABELS`,
+is the default of `annotate.labels` in `schemas.annotate`).
 
 The verbs of a text are its HumanML3D ``VERB`` tokens (already lemmas) when it has them;
 otherwise its words, lemmatised by suffix stripping, except those right after a determiner
@@ -17,9 +18,8 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
-# The paper's 15 action labels, in its order (supplementary, "Text and Action Annotation").
-ACTION_LABELS: tuple[str, ...] = ("Carry", "Sit", "Swing", "Exercise", "Rotate", "Move", "Hold", "Drink",
-                                  "Eat", "Play", "Adjust", "Lift", "Kick", "Pass", "Manipulate")
+from schemas.annotate import ACTION_LABELS
+
 DATA_DIR = Path(__file__).parent / "data"
 VERB_RULES_FILE = DATA_DIR / "verb_rules.json"
 
@@ -29,20 +29,6 @@ _NOT_AFTER = frozenset({"a", "an", "the", "his", "her", "their", "its", "my", "y
 # Words that may follow the verb in a simplified sentence ("sits on", "picks up").
 PARTICLES = frozenset({"on", "onto", "up", "down", "over", "off", "out", "into", "around", "with"})
 _IRREGULAR_3RD = {"be": "is", "have": "has", "do": "does", "go": "goes"}
-
-
-def check_labels(labels: Sequence[str]) -> tuple[str, ...]:
-    """The labels as a tuple; raises on an empty list, duplicates or blank names."""
-    labels = tuple(labels)
-    if not labels:
-        raise ValueError("labels: expected at least one action label, found none")
-    blank = [x for x in labels if not isinstance(x, str) or not x.strip()]
-    if blank:
-        raise ValueError(f"labels: expected non-empty names, found {blank}")
-    seen = {x.casefold() for x in labels}
-    if len(seen) != len(labels):
-        raise ValueError(f"labels: expected unique names (case-insensitive), found {list(labels)}")
-    return labels
 
 
 @cache

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.text.chat import ChatClient, EndpointUnreachable, Messages
-from pipeline.text.labels import ACTION_LABELS, check_labels
 from pipeline.text.records import Annotator, Invalid, TextAnnotation
+from schemas.annotate import ACTION_LABELS, check_labels
 
 PROMPTS_DIR = Path(__file__).parent / "prompts"
 _NUMBERING = re.compile(r"^\s*(?:\d+[.)]|[-*\u2022])\s+")

@@ -22,15 +22,14 @@ import numpy as np
 
 from pipeline.text.embedding import SentenceEncoder, best_labels, cosine_similarity, label_scores
 from pipeline.text.labels import (
-    ACTION_LABELS,
     DATA_DIR,
-    check_labels,
     load_verb_rules,
     rule_verb,
     simple_sentence,
     third_person,
 )
 from pipeline.text.records import TextAnnotation
+from schemas.annotate import ACTION_LABELS, check_labels
 
 PROTOTYPES_FILE = DATA_DIR / "label_prototypes.json"
 Tokens = Sequence[tuple[str, str]]

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.split.assign import TASKS
 from pipeline.store import StageWriter
 from schemas.shards import FRAME_ARRAYS
+from schemas.split import TASKS
 
 SHAPES = {**{k: v for k, v in FRAME_ARRAYS.items() if k != "markers"}, "markers": (77, 3), "joints": (52, 3),
           "features/eta_distance": (78,), "features/foot_contact": (10,)}

@@ -14,9 +14,9 @@ from pipeline.release.build import ReleaseConfig, ReleaseFailed, build_releases
 from pipeline.release.files import tree_sha256
 from pipeline.release.index import INDEX_SCHEMA
 from pipeline.release.inputs import load_quality
-from pipeline.split.assign import TASKS
 from pipeline.store import NothingWritten, StageReader
 from schemas.release import ReleaseManifest
+from schemas.split import TASKS
 from tests.release.factories import Clip, write_split
 
 NORMALISE = ("markers", "joints", "features/*", "object/rotation", "object/translation")

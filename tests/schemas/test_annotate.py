@@ -6,8 +6,7 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
-from pipeline.text.config import AnnotateParams
-from pipeline.text.labels import ACTION_LABELS
+from schemas.annotate import ACTION_LABELS, AnnotateParams
 from schemas.params import ParamsError, load_params
 
 

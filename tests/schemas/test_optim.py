@@ -3,7 +3,7 @@ from __future__ import annotations
 import pydantic
 import pytest
 
-from pipeline.optim.config import AugmentParams, CorrectParams, FilterParams
+from schemas.optim import AugmentParams, CorrectParams, FilterParams
 
 
 def test_published_values_are_the_defaults():

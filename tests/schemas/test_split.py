@@ -3,8 +3,7 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from pipeline.split.assign import PAPER_O2H_TEST_OBJECTS, TEST_RATIOS
-from pipeline.split.config import SplitParams
+from schemas.split import PAPER_O2H_TEST_OBJECTS, TEST_RATIOS, SplitParams
 
 
 def test_defaults_are_the_papers():

@@ -8,10 +8,7 @@ import pyarrow as pa
 import pytest
 
 from pipeline.split.assign import (
-    PAPER_O2H_TEST_OBJECTS,
     SPLITS,
-    TASKS,
-    TEST_RATIOS,
     Clip,
     as_clips,
     assign_splits,
@@ -24,6 +21,7 @@ from pipeline.split.assign import (
     unmatched_held_out,
     unmatched_official,
 )
+from schemas.split import PAPER_O2H_TEST_OBJECTS, TASKS, TEST_RATIOS
 
 TRAIN_OBJECTS = {"behave": ["backpack", "chairwood", "stool"], "intercap": ["suitcase", "soccer_ball"],
                  "omomo": ["largebox", "mop_top"]}

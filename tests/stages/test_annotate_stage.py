@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from pipeline.store import StageWriter
-from pipeline.text.labels import ACTION_LABELS
+from schemas.annotate import ACTION_LABELS
 from tests.stages.conftest import interact, write_params
 from tests.text.fakes import KEY_ENV, SECRET, ScriptedServer
 

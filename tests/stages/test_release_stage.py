@@ -11,8 +11,8 @@ import pytest
 
 from pipeline.release.files import tree_sha256
 from pipeline.release.index import INDEX_SCHEMA
-from pipeline.split.assign import TASKS
 from schemas.release import ReleaseManifest
+from schemas.split import TASKS
 from tests.release.factories import Clip, write_split
 from tests.stages.conftest import REPO, interact, write_params
 

@@ -11,8 +11,9 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from pipeline.split.assign import PAPER_O2H_TEST_OBJECTS, SPLITS, TASKS
+from pipeline.split.assign import SPLITS
 from pipeline.store import StageWriter
+from schemas.split import PAPER_O2H_TEST_OBJECTS, TASKS
 from tests.stages.conftest import interact, write_params
 
 OBJECTS = ["backpack", "chairwood", "stool", "boxlarge", "yogaball"]  # the last two: o2h held out

@@ -1,9 +1,9 @@
 from __future__ import annotations
 
 from pipeline.text.backends import make_annotator
-from pipeline.text.config import AnnotateParams
 from pipeline.text.llm import LLMAnnotator
 from pipeline.text.offline import OfflineAnnotator
+from schemas.annotate import AnnotateParams
 from tests.text.fakes import KEY_ENV
 
 

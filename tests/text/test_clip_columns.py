@@ -2,8 +2,8 @@ from __future__ import annotations
 
 from pipeline.text.attach import ClipText
 from pipeline.text.clip_columns import annotate_clips, clip_columns, summary, text_rows, text_table
-from pipeline.text.labels import ACTION_LABELS
 from pipeline.text.offline import OfflineAnnotator
+from schemas.annotate import ACTION_LABELS
 
 
 def test_columns_rows_and_figures(bow_encoder):

@@ -6,9 +6,7 @@ import pytest
 
 from pipeline.text.annotations import parse_tokens
 from pipeline.text.labels import (
-    ACTION_LABELS,
     Verb,
-    check_labels,
     lemma_candidates,
     load_verb_rules,
     object_phrase,
@@ -18,6 +16,7 @@ from pipeline.text.labels import (
     third_person,
     verbs,
 )
+from schemas.annotate import ACTION_LABELS, check_labels
 
 
 def test_paper_vocabulary_and_rule_table_agree():

@@ -8,7 +8,6 @@ import pytest
 
 from pipeline.text.cache import ResponseCache
 from pipeline.text.chat import ChatClient, EndpointUnreachable
-from pipeline.text.labels import ACTION_LABELS
 from pipeline.text.llm import (
     LLMAnnotator,
     Prompts,
@@ -19,6 +18,7 @@ from pipeline.text.llm import (
 )
 from pipeline.text.offline import OfflineAnnotator
 from pipeline.text.records import Invalid
+from schemas.annotate import ACTION_LABELS
 from tests.text.fakes import KEY_ENV, SECRET, Reply, client, default_answer
 
 TEXTS = ["A person sits on the stool, then stands up.", "A person lifts the box with both hands."]

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from pipeline.text.annotations import parse_tokens, read_folder
-from pipeline.text.labels import ACTION_LABELS
 from pipeline.text.offline import OfflineAnnotator, agreement, load_prototypes, prototype_phrases
+from schemas.annotate import ACTION_LABELS
 
 # The embedding label should agree with the verb rule more often than not on real human
 # captions; below this the prototypes (data/label_prototypes.json) need revisiting.

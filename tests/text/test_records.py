@@ -1,7 +1,7 @@
 from __future__ import annotations
 
-from pipeline.text.labels import ACTION_LABELS
 from pipeline.text.records import Invalid, TextAnnotation, clip_action
+from schemas.annotate import ACTION_LABELS
 
 
 def test_clip_action_is_the_most_frequent_valid_label():
