@@ -28,20 +28,17 @@ stages:
       - pipeline/render/raster.py
       - pipeline/render/scene.py
       - pipeline/render/video.py
-      - pipeline/split
       - pipeline/store
       - pipeline/synth
-      - pipeline/text/__init__.py
-      - pipeline/text/config.py
-      - pipeline/text/data
-      - pipeline/text/labels.py
-      - pipeline/text/prompts
       - schemas/__init__.py
       - schemas/agree.py
+      - schemas/annotate.py
       - schemas/optim.py
       - schemas/params.py
       - schemas/release.py
+      - schemas/section.py
       - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -80,20 +77,17 @@ stages:
       - pipeline/render/raster.py
       - pipeline/render/scene.py
       - pipeline/render/video.py
-      - pipeline/split
       - pipeline/store
       - pipeline/synth
-      - pipeline/text/__init__.py
-      - pipeline/text/config.py
-      - pipeline/text/data
-      - pipeline/text/labels.py
-      - pipeline/text/prompts
       - schemas/__init__.py
       - schemas/agree.py
+      - schemas/annotate.py
       - schemas/optim.py
       - schemas/params.py
       - schemas/release.py
+      - schemas/section.py
       - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -126,19 +120,16 @@ stages:
         - pipeline/sources/base.py
         - pipeline/sources/common.py
         - pipeline/sources/ingest.py
-        - pipeline/split
         - pipeline/store
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -165,19 +156,16 @@ stages:
         - pipeline/geometry/rotations.py
         - pipeline/motion/__init__.py
         - pipeline/motion/resample.py
-        - pipeline/split
         - pipeline/store
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -215,20 +203,20 @@ stages:
         - pipeline/motion/clips.py
         - pipeline/motion/ground.py
         - pipeline/motion/world.py
-        - pipeline/split
         - pipeline/store
         - pipeline/text/__init__.py
         - pipeline/text/annotations.py
-        - pipeline/text/config.py
         - pipeline/text/data
-        - pipeline/text/labels.py
         - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/align.py
         - stages/cli.py
@@ -264,19 +252,16 @@ stages:
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
         - pipeline/objects
-        - pipeline/split
         - pipeline/store
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -319,7 +304,6 @@ stages:
         - pipeline/objects
         - pipeline/optim
         - pipeline/quality
-        - pipeline/split
         - pipeline/store
         - pipeline/synth/__init__.py
         - pipeline/synth/clip.py
@@ -330,17 +314,15 @@ stages:
         - pipeline/synth/motion_tracks.py
         - pipeline/synth/motions.py
         - pipeline/synth/objects.py
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -393,7 +375,6 @@ stages:
         - pipeline/quality/posed.py
         - pipeline/quality/self_contact.py
         - pipeline/quality/surface.py
-        - pipeline/split
         - pipeline/store
         - pipeline/synth/__init__.py
         - pipeline/synth/clip.py
@@ -404,17 +385,15 @@ stages:
         - pipeline/synth/motion_tracks.py
         - pipeline/synth/motions.py
         - pipeline/synth/objects.py
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/augment.py
         - stages/cli.py
@@ -461,7 +440,6 @@ stages:
         - pipeline/objects
         - pipeline/optim
         - pipeline/quality
-        - pipeline/split
         - pipeline/store
         - pipeline/synth/__init__.py
         - pipeline/synth/clip.py
@@ -472,17 +450,15 @@ stages:
         - pipeline/synth/motion_tracks.py
         - pipeline/synth/motions.py
         - pipeline/synth/objects.py
-        - pipeline/text/__init__.py
-        - pipeline/text/config.py
-        - pipeline/text/data
-        - pipeline/text/labels.py
-        - pipeline/text/prompts
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -511,15 +487,17 @@ stages:
         - ${synth.sources_dir}/truth/${key}
         - pipeline/__init__.py
         - pipeline/exec
-        - pipeline/split
         - pipeline/store
         - pipeline/text
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/annotate.py
         - stages/cli.py
@@ -550,10 +528,13 @@ stages:
         - pipeline/text
         - schemas/__init__.py
         - schemas/agree.py
+        - schemas/annotate.py
         - schemas/optim.py
         - schemas/params.py
         - schemas/release.py
+        - schemas/section.py
         - schemas/shards.py
+        - schemas/split.py
         - stages/__init__.py
         - stages/annotate.py
         - stages/cli.py
@@ -579,19 +560,16 @@ stages:
       - pipeline/exec/__init__.py
       - pipeline/exec/executors.py
       - pipeline/release
-      - pipeline/split
       - pipeline/store
-      - pipeline/text/__init__.py
-      - pipeline/text/config.py
-      - pipeline/text/data
-      - pipeline/text/labels.py
-      - pipeline/text/prompts
       - schemas/__init__.py
       - schemas/agree.py
+      - schemas/annotate.py
       - schemas/optim.py
       - schemas/params.py
       - schemas/release.py
+      - schemas/section.py
       - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -637,19 +615,16 @@ stages:
       - pipeline/release/index.py
       - pipeline/release/inputs.py
       - pipeline/render
-      - pipeline/split
       - pipeline/store
-      - pipeline/text/__init__.py
-      - pipeline/text/config.py
-      - pipeline/text/data
-      - pipeline/text/labels.py
-      - pipeline/text/prompts
       - schemas/__init__.py
       - schemas/agree.py
+      - schemas/annotate.py
       - schemas/optim.py
       - schemas/params.py
       - schemas/release.py
+      - schemas/section.py
       - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/card.py
       - stages/cli.py
