@@ -47,7 +47,6 @@ app = typer.Typer(
 
 
 @lru_cache(maxsize=8)
-@lru_cache(maxsize=8)
 def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
              subject_key: str | None, in_dir: str) -> SubsetSkinner:
     layer = clip_layer(root, family, gender, num_betas, subject_key, in_dir)
