@@ -64,6 +64,8 @@ class StageManifest(BaseModel):
     synthetic: bool = Field(description="True when built from the toolkit's synthetic fixtures")
 
 
+OBJECT_SCALE = "object/scale"
+
 # Trailing shapes (after the frame axis) of the contract's frame arrays. Arrays not listed
 # here (stage-specific features) are free but must agree across a stage's sequences.
 FRAME_ARRAYS: dict[str, tuple[int, ...]] = {
@@ -74,6 +76,9 @@ FRAME_ARRAYS: dict[str, tuple[int, ...]] = {
     "body/right_hand_pose": (15, 3),
     "object/rotation": (3,),
     "object/translation": (3,),
+    # the object's size relative to its template per frame (1 where the source has no
+    # scale; OMOMO's obj_scale over the median the template is built at)
+    "object/scale": (),
     "markers": (77, 3),
     "time": (),  # seconds from the sequence's first frame (real gaps kept, e.g. BEHAVE)
 }

@@ -12,7 +12,7 @@ import typer
 
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import AugmentParams, augment_clip
-from pipeline.quality.posed import POSE_KEYS
+from pipeline.quality.posed import pose_frames
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
@@ -47,7 +47,7 @@ def augment_worker(task: SequenceTask) -> SequenceResult:
     params = AugmentParams.model_validate(cfg["augment"])
     inherited = {k: v for k, v in row.items() if not k.startswith(CAPTURED_ONLY)}
     for k in range(params.n_variants):
-        poses, report = augment_clip({key: frames[key] for key in POSE_KEYS}, betas, layer, assets, params,
+        poses, report = augment_clip(pose_frames(frames), betas, layer, assets, params,
                                      seed=variant_seed(cfg["seed"], task.seq_id, k))
         moved = {**frames, **poses}
         arrays, canonical = clip_derived(moved, row, statics, cfg["derived"], task.in_dir)

@@ -10,7 +10,7 @@ import typer
 
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask
 from pipeline.optim import CorrectParams, correct_clip
-from pipeline.quality.posed import POSE_KEYS
+from pipeline.quality.posed import pose_frames
 from pipeline.quality.summary import dataset_figures
 from stages.common import (
     FORCE_OPTION,
@@ -26,7 +26,7 @@ from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_st
 
 def correct_worker(task: SequenceTask) -> SequenceResult:
     row, frames, statics, layer, betas, assets = load_clip(task)
-    poses, report = correct_clip({k: frames[k] for k in POSE_KEYS}, betas, layer, assets,
+    poses, report = correct_clip(pose_frames(frames), betas, layer, assets,
                                  CorrectParams.model_validate(task.config["correct"]))
     corrected = {**frames, **poses}
     arrays, canonical = clip_derived(corrected, row, statics, task.config["derived"], task.in_dir)

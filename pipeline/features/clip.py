@@ -16,6 +16,7 @@ from pipeline.features.interaction import FeatureConfig, interaction_features
 from pipeline.motion.canonical import canonical_frame
 from pipeline.motion.world import transform_sequence
 from pipeline.store import StageReader
+from schemas.shards import OBJECT_SCALE
 
 # the 52 joints both families share: 22 body + 2 x 15 hand (SMPL-X's jaw and eyes dropped)
 SHARED_JOINTS = {"smplh": list(range(52)), "smplx": list(range(22)) + list(range(25, 55))}
@@ -47,7 +48,7 @@ def derived_arrays(frames: dict[str, np.ndarray], betas: np.ndarray, skinner: Su
                    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """(frame arrays, per-clip statics) derived from one clip's poses.
 
-    frames: the contract pose arrays of the clip (T, ...); betas (B,) as the skinner takes
+    frames: the contract pose arrays of the clip (T, ...), ``object/scale`` where it has one; betas (B,) as the skinner takes
     them; skinner over the marker vertex ids (77,); sample_points (P,3) on the object
     template. Frame arrays: ``markers`` (T,77,3), ``joints`` (T,52,3), ``features/<name>``
     (see `interaction_features`, computed in the clip's canonical frame); statics:
@@ -59,9 +60,11 @@ def derived_arrays(frames: dict[str, np.ndarray], betas: np.ndarray, skinner: Su
     markers, joints = markers.numpy(), joints[:, SHARED_JOINTS[family]].numpy()
     R, tr = canonical_frame(frames["body/global_orient"][0], joints[0, 0])
     canon = transform_sequence(frames, R, tr, np.zeros(3))  # object pose only is used from here
+    scale = canon.get(OBJECT_SCALE)
     feats = interaction_features(
         torch.as_tensor(markers @ R.T + tr), torch.as_tensor(canon["object/rotation"]),
         torch.as_tensor(canon["object/translation"]), torch.as_tensor(sample_points), features,
+        None if scale is None else torch.as_tensor(np.asarray(scale)),
     )
     out = {"markers": markers, "joints": joints}
     out.update({f"features/{k}": v.numpy().astype(np.float32) for k, v in feats.items()})

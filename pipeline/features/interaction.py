@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pipeline.geometry.frames import posed_object_points
 from pipeline.geometry.nearest import nearest_points
 from pipeline.geometry.rotations import axis_angle_to_matrix, matrix_to_rotation_6d
 
@@ -39,12 +40,13 @@ def interaction_features(
     object_translation: torch.Tensor,
     sample_points: torch.Tensor,
     cfg: FeatureConfig,
+    object_scale: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """Per-frame features of one clip.
 
     markers (T,77,3) in a y-up frame with the ground at y = 0; object_rotation (T,3)
-    axis-angle and object_translation (T,3) of the centred template; sample_points (P,3)
-    on the template. Returns:
+    axis-angle, object_translation (T,3) and object_scale (T,) (None: 1) of the centred
+    template; sample_points (P,3) on the template. Returns:
     marker_velocity (T,77,3), foot_height (T,F), foot_contact (T,C) bool,
     object_rot6d (T,6), object_rot6d_velocity (T,6), object_translation (T,3),
     object_translation_velocity (T,3), eta_vector (T,78,3) from each of 77 markers plus a
@@ -56,7 +58,8 @@ def interaction_features(
     rot = axis_angle_to_matrix(torch.as_tensor(object_rotation, dtype=dtype))
     trans = torch.as_tensor(object_translation, dtype=dtype)
     pts = torch.as_tensor(sample_points, dtype=dtype)
-    posed = pts @ rot.transpose(-1, -2) + trans[:, None]  # (T,P,3)
+    scale = None if object_scale is None else torch.as_tensor(object_scale, dtype=dtype)
+    posed = posed_object_points(pts, rot, trans, scale)  # (T,P,3)
     ground = trans * trans.new_tensor([1.0, 0.0, 1.0])
     queries = torch.cat([markers, ground[:, None]], dim=1)  # (T,78,3)
     idx, vectors, distances = nearest_points(queries, posed)

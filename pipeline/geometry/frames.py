@@ -20,6 +20,28 @@ def transform_points(
     return points @ rotation.transpose(-1, -2) + translation[..., None, :]
 
 
+def posed_object_points(points: torch.Tensor, rotation: torch.Tensor, translation: torch.Tensor,
+                        scale: torch.Tensor | None = None) -> torch.Tensor:
+    """Object template points (P,3), or per frame (T,P,3), posed ``s R p + t``: R (T,3,3),
+    t (T,3), s (T,) the object's size relative to its template (None: 1) -> (T,P,3).
+
+    The one posing of object points (contract: ``object/rotation``, ``object/translation``,
+    ``object/scale``); `object_frame` is its inverse.
+    """
+    posed = torch.einsum("tij,tpj->tpi" if points.dim() == 3 else "tij,pj->tpi", rotation, points)
+    if scale is not None:
+        posed = posed * scale[:, None, None]
+    return posed + translation[:, None]
+
+
+def object_frame(points: torch.Tensor, rotation: torch.Tensor, translation: torch.Tensor,
+                 scale: torch.Tensor | None = None) -> torch.Tensor:
+    """World points (T,K,3) in the template frame of an object posed ``s R p + t``:
+    ``R^T (p - t) / s`` (R (T,3,3), t (T,3), s (T,) or None) -> (T,K,3)."""
+    local = torch.bmm(points - translation[:, None], rotation)
+    return local if scale is None else local / scale[:, None, None]
+
+
 def compose_transforms(
     rotation_a: torch.Tensor,
     translation_a: torch.Tensor,

@@ -18,7 +18,7 @@ import torch
 from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.geometry.frames import rotation_between_vectors
 from pipeline.motion.ground import UP, GroundPlane, contact_mask, grouped, refine_ground
-from pipeline.motion.world import object_vertices, transform_sequence
+from pipeline.motion.world import frame_object_vertices, transform_sequence
 
 # Candidates a sequence hands on for pooling: vertices this far (m) above their group's
 # lowest along the sequence's own plane, far more than that plane's error across a body.
@@ -86,7 +86,7 @@ def ground_candidates(frames: dict[str, np.ndarray], betas: np.ndarray, layer, t
     sub = {k: np.asarray(v)[idx] for k, v in frames.items()}
     sets = [body_vertices(layer, sub, betas) @ rotation.T]
     if template is not None and len(template):
-        sets.append(object_vertices(template, sub["object/rotation"], sub["object/translation"]) @ rotation.T)
+        sets.append(frame_object_vertices(template, sub) @ rotation.T)
     parts = [grouped(v, k * len(idx)) for k, v in enumerate(sets)]
     points = np.concatenate([p for p, _ in parts])
     groups = np.concatenate([g for _, g in parts])
@@ -137,8 +137,7 @@ def align_sequence(
     sl = slice(0, n) if ground_frames <= 0 else slice(0, min(n, ground_frames))
     low = _lowest_heights(layer, frames, betas, rotation, sl).min()
     if template is not None and len(template):
-        obj = object_vertices(template, np.asarray(frames["object/rotation"])[sl],
-                              np.asarray(frames["object/translation"])[sl]) @ rotation.T
+        obj = frame_object_vertices(template, frames, sl) @ rotation.T
         low = min(low, obj[..., 1].min())
     translation = np.array([0.0, -low, 0.0])
     out = transform_sequence(frames, rotation, translation, rest_pelvis(layer, betas))

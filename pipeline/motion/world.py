@@ -2,15 +2,20 @@
 
 For a world change ``x' = R x + t``, smplx parameters transform as
 ``global_orient' = R * global_orient`` and ``transl' = R (transl + J0) - J0 + t``, because
-smplx rotates the body about its rest root joint J0 before adding ``transl``.
+smplx rotates the body about its rest root joint J0 before adding ``transl``. The object's
+per-frame scale (``object/scale``) is unchanged by a rigid change.
 """
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import torch
 
+from pipeline.geometry.frames import posed_object_points
 from pipeline.geometry.rotations import axis_angle_to_matrix, matrix_to_axis_angle
+from schemas.shards import OBJECT_SCALE
 
 
 def _compose(rotation: np.ndarray, axis_angle: np.ndarray) -> np.ndarray:
@@ -33,7 +38,19 @@ def transform_sequence(frames: dict[str, np.ndarray], rotation: np.ndarray, tran
     return out
 
 
-def object_vertices(template: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """Posed object vertices (T,V,3) from the centred template (V,3), axis-angle (T,3), t (T,3)."""
-    R = axis_angle_to_matrix(torch.as_tensor(np.asarray(rotation), dtype=torch.float64)).numpy()
-    return np.einsum("tij,vj->tvi", R, np.asarray(template, dtype=np.float64)) + np.asarray(translation)[:, None]
+def object_vertices(template: np.ndarray, rotation: np.ndarray, translation: np.ndarray,
+                    scale: np.ndarray | None = None) -> np.ndarray:
+    """Posed object vertices (T,V,3) from the centred template (V,3), axis-angle (T,3), t (T,3)
+    and the per-frame scale (T,) (``object/scale``; None: 1), through `posed_object_points`."""
+    f64 = partial(torch.as_tensor, dtype=torch.float64)
+    posed = posed_object_points(f64(np.asarray(template)), axis_angle_to_matrix(f64(np.asarray(rotation))),
+                                f64(np.asarray(translation)), None if scale is None else f64(np.asarray(scale)))
+    return posed.numpy()
+
+
+def frame_object_vertices(template: np.ndarray, frames: dict[str, np.ndarray], rows=slice(None)) -> np.ndarray:
+    """`object_vertices` of contract ``frames`` at ``rows`` (with ``object/scale`` where the frames have it)."""
+    scale = frames.get(OBJECT_SCALE)
+    return object_vertices(template, np.asarray(frames["object/rotation"])[rows],
+                           np.asarray(frames["object/translation"])[rows],
+                           None if scale is None else np.asarray(scale)[rows])

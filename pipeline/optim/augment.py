@@ -37,7 +37,7 @@ from pipeline.optim.parametrisation import BODY_JOINTS, BodyPose
 from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
 from pipeline.quality.distances import posed_object_points
-from pipeline.quality.posed import POSE_KEYS
+from pipeline.quality.posed import pose_frames
 from pipeline.quality.surface import layer_surface
 from schemas.optim import AugmentParams
 
@@ -118,10 +118,11 @@ def augment_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
     started = time.perf_counter()
     ctx = prepare(frames, betas, layer, object_assets, params.device, params.threads)
     surface = layer_surface(layer, params.surface_vertices, params.hand_vertices)
-    parent_objects = posed_object_points(ctx.object_points, ctx.object_rotation, ctx.tensors["object/translation"])
+    parent_objects = posed_object_points(ctx.object_points, ctx.object_rotation, ctx.tensors["object/translation"],
+                                         ctx.object_scale)
     offset = draw_offset(float(parent_objects[..., 1].min()), params, seed)
     shift = torch.as_tensor(offset, dtype=torch.float32, device=ctx.device)
-    moved = {k: np.array(frames[k], dtype=np.float32, copy=True) for k in POSE_KEYS}
+    moved = {k: np.array(v, dtype=np.float32, copy=True) for k, v in pose_frames(frames).items()}
     moved["object/translation"] = (moved["object/translation"] + offset).astype(np.float32)
     report = {"origin": "augmented", "status": "augmented", "diverged": "", "seed": seed, "device": str(ctx.device),
               "offset_m": float(np.linalg.norm(offset)), "offset_x_m": float(offset[0]),

@@ -20,13 +20,13 @@ from pipeline.optim.hand_limits import load_hand_limits
 from pipeline.optim.hands import hand_correction
 from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
-from pipeline.quality.posed import POSE_KEYS
+from pipeline.quality.posed import pose_frames
 from pipeline.quality.surface import hand_joint_ids, layer_surface
 from schemas.optim import CorrectParams
 
 
 def _copy(frames: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    return {k: np.array(frames[k], dtype=np.float32, copy=True) for k in POSE_KEYS}
+    return {k: np.array(v, dtype=np.float32, copy=True) for k, v in pose_frames(frames).items()}
 
 
 def _prefixed(figures: dict[str, float], prefix: str) -> dict[str, float]:

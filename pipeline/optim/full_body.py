@@ -135,11 +135,14 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
         target_obj, target_obj_t = obj.rot6d.detach().clone(), obj_t.detach().clone()
     n_frames = ctx.n_frames
     squared = p.reconstruction_norm == "squared"
+    obj_s = ctx.object_scale  # (T,) the object's size over its template, or None
+    pair_scale = None if obj_s is None else obj_s.index_select(0, pair_frame)
 
     def objective(ramp: float):
         verts, joints = skinning(body.rotations(), body.transl)
         obj_r = obj.rotation()
-        sd = ctx.sdf.lookup(object_frame(verts, obj_r, obj.translation).reshape(-1, 3).index_select(0, pair_index))
+        sd = ctx.sdf.lookup(object_frame(verts, obj_r, obj.translation, obj_s).reshape(-1, 3).index_select(0, pair_index))
+        sd = sd if pair_scale is None else sd * pair_scale
         heights = verts[..., 1].reshape(-1).index_select(0, low_index)
         terms = {
             "penetration": ramp * p.body_penetration_weight
@@ -147,7 +150,7 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
             "contact": ramp * p.body_contact_weight * gaps(sd),
             "ground": p.ground_weight * (
                 (low_weight * (-heights).clamp_min(0.0)).sum() / n_frames
-                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj.translation)[..., 1])),
+                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj.translation, obj_s)[..., 1])),
             "foot_skate": p.foot_skate_weight * losses.foot_skate(joints[:, list(FOOT_JOINTS)], planted),
             "smooth": sum(losses.smoothness(x, p.smooth_velocity_weight, p.smooth_acceleration_weight)
                           for x in (body.rot6d, body.transl, obj.rot6d, obj.translation)),

@@ -40,7 +40,8 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
     right = torch.as_tensor(surface.right_hand, device=device)
     with torch.no_grad():
         full = HandSkinning(skinner, ctx.betas, body_rotations, transl)
-        sd = ctx.sdf(full(axis_angle_to_matrix(hand_pose)), object_rotation, object_translation)
+        sd = ctx.sdf(full(axis_angle_to_matrix(hand_pose)), object_rotation, object_translation,
+                     scale=ctx.object_scale)
         closest = torch.stack([sd[:, left].amin(1), sd[:, right].amin(1)], dim=1)  # (T,2)
         indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
         active = torch.nonzero((closest <= p.contact_release_m).any(dim=1)).reshape(-1)
@@ -54,10 +55,11 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
         return pose.detach(), LoopResult(0.0, 0.0, 0, {})
     skinning = HandSkinning(skinner, ctx.betas, body_rotations[active], transl[active]).to(device)
     obj_r, obj_t = object_rotation[active], object_translation[active]
+    obj_s = None if ctx.object_scale is None else ctx.object_scale[active]
     scale = active.numel() / hand_pose.shape[0]  # the object terms as means over the whole clip
 
     def objective(ramp: float):
-        sd = ctx.sdf(skinning(axis_angle_to_matrix(pose[active])), obj_r, obj_t)
+        sd = ctx.sdf(skinning(axis_angle_to_matrix(pose[active])), obj_r, obj_t, scale=obj_s)
         terms = {
             "contact": p.hand_contact_weight * scale * (vertex_indicator * sd.abs()).sum(-1).mean(),
             "penetration": p.hand_penetration_weight * scale * losses.penetration(sd, cells),

@@ -16,6 +16,7 @@ from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.quality.distances import ObjectSDF
 from pipeline.quality.posed import family_of, frame_tensors, local_rotations
 from pipeline.quality.surface import SurfaceSample
+from schemas.shards import OBJECT_SCALE
 
 
 def pick_device(name: str) -> torch.device:
@@ -36,6 +37,7 @@ class ClipContext:
     betas: torch.Tensor  # (B,)
     sdf: ObjectSDF
     object_points: torch.Tensor  # (P,3) template surface points
+    object_scale: torch.Tensor | None = None  # (T,) the object's size over its template (None: 1)
 
     @property
     def n_frames(self) -> int:
@@ -46,7 +48,7 @@ class ClipContext:
         skinner = SubsetSkinner(self.layer, surface.ids).to(self.device)
         with torch.no_grad():
             verts, _ = skinner(self.betas, full_pose(self.tensors, self.family), self.tensors["body/transl"])
-            sd = self.sdf(verts, self.object_rotation, self.tensors["object/translation"])
+            sd = self.sdf(verts, self.object_rotation, self.tensors["object/translation"], scale=self.object_scale)
         return verts, sd
 
     def closest_distance(self, surface: SurfaceSample) -> float:
@@ -74,4 +76,5 @@ def prepare(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object_asse
         object_rotation=axis_angle_to_matrix(tensors["object/rotation"]),
         betas=torch.as_tensor(np.asarray(betas), dtype=torch.float32, device=dev).reshape(-1),
         sdf=ObjectSDF(object_assets, device=dev),
-        object_points=torch.as_tensor(np.asarray(object_assets["sample_points"]), dtype=torch.float32, device=dev))
+        object_points=torch.as_tensor(np.asarray(object_assets["sample_points"]), dtype=torch.float32, device=dev),
+        object_scale=tensors.get(OBJECT_SCALE))

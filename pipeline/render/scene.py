@@ -3,8 +3,8 @@
 The body is the smplx forward pass (`pipeline.body.forward.body_vertices`) of the body
 model under ``body_models.root`` with the clip's betas, or with the subject's own
 ``v_template/<subject>`` from statics.zarr when the stage has one (GRAB-style subjects,
-whose shape is a template, not betas). The object is ``R(rotation) @ v + translation`` of
-its centred template in objects.zarr.
+whose shape is a template, not betas). The object is ``scale * R(rotation) @ v + translation``
+of its centred template in objects.zarr (``object/scale`` where the stage has it).
 """
 
 from __future__ import annotations
@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import torch
 
 from pipeline.body.forward import body_vertices
 from pipeline.features.clip import body_shape, clip_layer
-from pipeline.geometry.rotations import axis_angle_to_matrix
+from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
+from schemas.shards import OBJECT_SCALE
 
 POSE_ARRAYS = ["body/transl", "body/global_orient", "body/body_pose", "body/left_hand_pose",
                "body/right_hand_pose", "object/rotation", "object/translation"]
@@ -65,15 +65,15 @@ def clip_geometry(reader: StageReader, seq_id: str, body_models_root, frames: np
         raise IndexError(f"{reader.path}: {seq_id} has {row['n_frames']} frames; asked for frames "
                          f"{int(idx.min())}..{int(idx.max())}")
     lo, hi = (int(idx.min()), int(idx.max()) + 1) if idx.size else (0, 0)
-    window = reader.frames(seq_id, POSE_ARRAYS, start=lo, stop=hi)
+    names = POSE_ARRAYS + [OBJECT_SCALE] * (OBJECT_SCALE in reader.array_names)
+    window = reader.frames(seq_id, names, start=lo, stop=hi)
     pose = {k: np.asarray(v)[idx - lo] for k, v in window.items()}
     layer, betas = clip_layer_of(reader, seq_id, body_models_root)
     verts, joints = body_vertices(layer, pose, betas, joints=True)
     obj = reader.objects().get(row["object"])
     obj_verts = obj_faces = None
     if obj is not None:
-        rot = axis_angle_to_matrix(torch.as_tensor(pose["object/rotation"], dtype=torch.float64)).numpy()
-        obj_verts = np.einsum("tij,vj->tvi", rot, obj["vertices"].astype(np.float64)) + pose["object/translation"][:, None]
+        obj_verts = frame_object_vertices(obj["vertices"], pose)
         obj_faces = np.asarray(obj["faces"], dtype=np.int64)
     return ClipGeometry(
         seq_id=seq_id, frames=idx, fps=float(row["fps"]), body_vertices=verts,

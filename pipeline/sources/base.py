@@ -20,9 +20,10 @@ import torch
 
 from pipeline.body.forward import rest_pelvis
 from pipeline.body.models import body_layer, hand_pca
-from schemas.shards import FRAME_ARRAYS
+from schemas.shards import FRAME_ARRAYS, OBJECT_SCALE
 
-BODY_OBJECT_ARRAYS = tuple(k for k in FRAME_ARRAYS if k not in ("markers", "time"))
+# what every adapter gives; ``object/scale`` only where the source scales the object per frame
+BODY_OBJECT_ARRAYS = tuple(k for k in FRAME_ARRAYS if k not in ("markers", "time", OBJECT_SCALE))
 NUM_BETAS = 16  # betas are stored zero-padded to 16; the row says how many are real
 
 
@@ -50,7 +51,7 @@ class NativeSequence:
     gender: str  # male | female | neutral
     body_model: str  # smplx | smplh
     fps: float
-    frames: dict[str, np.ndarray]  # the BODY_OBJECT_ARRAYS, float, frame axis first
+    frames: dict[str, np.ndarray]  # the BODY_OBJECT_ARRAYS (+ object/scale), float, frame axis first
     betas: np.ndarray  # (num_betas,)
     file: str  # the file it came from (for messages and provenance)
     text: list[str] = field(default_factory=list)

@@ -18,6 +18,7 @@ from pipeline.sources.base import (
     pad_betas,
 )
 from pipeline.sources.common import read_json
+from schemas.shards import OBJECT_SCALE
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,10 @@ def check_sequence(seq: NativeSequence) -> None:
             raise SourceError(seq.file, name, f"{seq.n_frames} frames", value.shape[0])
         if not np.all(np.isfinite(value)):
             raise SourceError(seq.file, name, "finite values", "NaN/Inf")
+    scale = seq.frames.get(OBJECT_SCALE)
+    if scale is not None and (np.shape(scale) != (seq.n_frames,) or not np.all(np.isfinite(scale))
+                              or np.any(np.asarray(scale) <= 0)):
+        raise SourceError(seq.file, OBJECT_SCALE, f"({seq.n_frames},) positive scales", np.shape(scale))
     if seq.frame_times is not None and np.any(np.diff(seq.frame_times) <= 0):
         raise SourceError(seq.file, "frame_times", "strictly increasing times")
 
@@ -119,6 +124,9 @@ def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.nd
         levelled=bool(seq.extra.get("levelled", False)),
     )
     frames = {k: np.asarray(seq.frames[k], dtype=np.float32) for k in BODY_OBJECT_ARRAYS}
+    frames[OBJECT_SCALE] = np.asarray(seq.frames.get(OBJECT_SCALE, np.ones(n)), dtype=np.float32)
+    # how far the object's size strays from its template's (0 where the source has one size)
+    row["object_scale_spread"] = float(np.abs(frames[OBJECT_SCALE].astype(np.float64) - 1.0).max())
     frames["time"] = np.asarray(times - times[0], dtype=np.float32)
     statics = {"betas": pad_betas(np.asarray(seq.betas, dtype=np.float64)).astype(np.float32)}
     return row, frames, statics

@@ -15,11 +15,16 @@ Bodies are gendered SMPL-X with 16 betas and no hand pose, posed by human_body_p
 (which adds no hand mean, so zero is the flat hand; ``trans`` is smplx's ``transl``);
 30 fps; the world is z-up. Items are ``<file>#<key>``.
 
-The scale is folded into the stored template: each object's template is its raw mesh
-scaled by the object's reference scale (the median of its sequences' scales) and centred;
-a sequence whose scale changes, or differs from that reference, is rejected
-(`Options.scale_tolerance`). A two-part object is one template of both parts; a sequence
-whose bottom part moves relative to the top is rejected (`Options.two_part`).
+The scale is applied per frame, as the official loader does (lijiaman/omomo_release
+``manip/data/hand_foot_dataset.py``, ``apply_transformation_to_obj_geometry``:
+``obj_scale[t] * obj_rot[t] @ v + obj_trans[t]``). Each object's template is its raw mesh
+scaled by the object's reference scale (the median over its sequences of their median
+``obj_scale``) and centred at the raw mean ``m``; a frame's ``object/scale`` is
+``obj_scale[t]`` over that reference, so ``v = s_t R_t (v_raw - m) + (t_t + obj_scale[t] R_t m)``
+holds in every frame (the ingest column ``object_scale_spread`` records how far a sequence's
+``object/scale`` strays from 1). A two-part object is
+one template of both parts; a sequence whose bottom part moves relative to the top is
+rejected (`Options.two_part`).
 """
 
 from __future__ import annotations
@@ -47,16 +52,17 @@ from pipeline.sources.common import (
     check_gender,
     check_rotations,
     file_version,
+    matrices_to_axis_angle,
     need,
     parse_options,
     read_json,
     read_mesh,
     read_pickle,
     read_templates,
-    recentre_pose,
     sequence_betas,
     text,
 )
+from schemas.shards import OBJECT_SCALE
 
 FPS = 30.0
 GENDERS = ("male", "female", "neutral")
@@ -69,9 +75,6 @@ TEXTS = "omomo_text_anno_json_data"
 class Options(AdapterOptions):
     """OMOMO reading choices (``sources.omomo.options``)."""
 
-    scale_tolerance: float = Field(1e-3, gt=0)
-    """Relative deviation of ``obj_scale`` (over a sequence, and from the object's reference
-    scale) beyond which a sequence is rejected: one template per object holds one scale."""
     two_part: Literal["merge", "reject"] = "merge"
     """Mop and vacuum: ``merge`` keeps a sequence as one rigid object of both parts while
     its bottom part stays within ``two_part_tolerance`` of where the top's pose puts it;
@@ -125,15 +128,16 @@ class OMOMOAdapter:
             raise SourceError(where, "object", f"a mesh {MESHES}/<object>{MESH_SUFFIX}.obj (or its "
                               "_top / _bottom parts)", obj)
         mean, template_scale = reference
-        scale = _check_scale(where, top[2], template_scale, self.options.scale_tolerance)
-        extra: dict[str, Any] = {"object_scale": scale, "template_scale": template_scale}
+        relative = _check_scale(where, top[2]) / template_scale
+        extra: dict[str, Any] = {"template_scale": template_scale}
         if any(str(k).startswith("obj_bottom_") for k in seq):
             extra["two_part_offset"] = self._two_part_offset(root, where, seq, obj, top)
-        # v = s R v_raw + t = R (s (v_raw - m)) + (t + s R m): the template is s (v_raw - m).
-        rotation, translation = recentre_pose(top[0], top[1], scale * mean)
+        # v = s R v_raw + t = (s / s_ref) R (s_ref (v_raw - m)) + (t + s R m); template s_ref (v_raw - m)
+        rotation, translation = matrices_to_axis_angle(top[0]), top[1] + top[2][:, None] * (top[0] @ mean)
         return [NativeSequence(
             name=name, subject=tokens[0], object=obj, gender=gender, body_model="smplx", fps=FPS,
-            frames={**body, "object/rotation": rotation, "object/translation": translation},
+            frames={**body, "object/rotation": rotation, "object/translation": translation,
+                    OBJECT_SCALE: relative},
             betas=betas, file=where, text=_text(root, name), extra=extra,
         )]
 
@@ -212,18 +216,12 @@ def _body(where: str, seq: Mapping) -> tuple[dict[str, np.ndarray], np.ndarray, 
     return body, betas, gender
 
 
-def _check_scale(where: str, scale: np.ndarray, reference: float, tolerance: float) -> float:
-    s = float(np.mean(scale))
-    if s <= 0:
-        raise SourceError(where, "obj_scale", "a positive scale", s)
-    spread = float(np.abs(scale - s).max()) / s
-    if spread > tolerance:
-        raise SourceError(where, "obj_scale", f"one scale over the sequence (relative spread <= {tolerance:g}): "
-                          "a changing scale cannot be folded into one template", f"spread {spread:.3g}")
-    if abs(s - reference) / reference > tolerance:
-        raise SourceError(where, "obj_scale", f"the object's template scale {reference:.6g} (the median of "
-                          f"its sequences; relative deviation <= {tolerance:g})", f"{s:.6g}")
-    return s
+def _check_scale(where: str, scale: np.ndarray) -> np.ndarray:
+    """The per-frame ``obj_scale`` (T,), which must be positive."""
+    if np.any(scale <= 0):
+        bad = int(np.argmax(scale <= 0))
+        raise SourceError(where, "obj_scale", "positive scales", f"{scale[bad]:.6g} at frame {bad}")
+    return scale
 
 
 @lru_cache(maxsize=2)
@@ -283,7 +281,7 @@ def _references(root: Path) -> dict[str, tuple[np.ndarray, float] | SourceError]
     """Per object with a mesh: (raw vertex mean (3,), reference scale), or the `SourceError`
     of its unreadable mesh (which rejects that object's sequences only).
 
-    The reference scale is the median over the object's sequences of their mean
+    The reference scale is the median over the object's sequences of their median
     ``obj_scale``. Unreadable files and malformed sequences are skipped here; their items
     are rejected when read.
     """
@@ -303,7 +301,7 @@ def _references_cached(root: str, files: tuple, meshes: tuple) -> dict[str, tupl
         for seq in sequences.values():
             try:
                 obj = str(np.asarray(seq["seq_name"]).reshape(()).item()).split("_")[1]
-                s = float(np.mean(np.asarray(seq["obj_scale"], dtype=np.float64)))
+                s = float(np.median(np.asarray(seq["obj_scale"], dtype=np.float64)))
             except (KeyError, IndexError, TypeError, ValueError):
                 continue
             if np.isfinite(s) and s > 0:

@@ -28,6 +28,7 @@ def write_stage(folder: Path, clips: list[tuple[str, int]], synthetic: bool = Tr
                       if name.startswith(("body/", "object/"))}
             frames["body/transl"][:, 0] = np.linspace(0.0, 0.3, n)
             frames["body/transl"][:, 1] = 1.0
+            frames["object/scale"][:] = 1.0  # the box at its template's size
             frames["object/translation"][:] = OBJECT_AT
             frames["object/translation"][:, 0] += np.linspace(0.0, 0.3, n)
             row = dict(seq_id=seq_id, source=source, subject="s1", object="box", gender="neutral",

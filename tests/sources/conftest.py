@@ -341,6 +341,34 @@ def run_ingest(tmp_path, body_models_root):
     return run
 
 
+@pytest.fixture
+def run_stages(tmp_path, body_models_root):
+    """``run_stages(source, root, options=None, **params)`` runs the real ingest, resample and
+    align commands on a release root (``params``: extra params sections, e.g. ``align={...}``);
+    returns the data folder (``<data>/<stage>/<source>``)."""
+    from stages.align import align
+    from stages.ingest import ingest
+    from stages.resample import resample
+
+    def run(source: str, root: Path, options: dict | None = None, **sections) -> Path:
+        params = tmp_path / "stages-params.yaml"
+        params.write_text(yaml.safe_dump({
+            "data_dir": str(tmp_path / "data"), "synthetic": True,
+            "sources": {source: {"root": str(root), "options": options or {}}},
+            "body_models": {"root": str(body_models_root)},
+            "executor": {"kind": "serial", "workers": 1, "progress": False}, "on_error": "fail", **sections}))
+        for stage in (ingest, resample, align):
+            app = typer.Typer()
+            app.command()(stage)
+            result = CliRunner().invoke(app, ["--source", source, "-p", str(params)])
+            if result.exception and not isinstance(result.exception, SystemExit):
+                raise result.exception
+            assert result.exit_code == 0, f"{stage.__name__}: {result.output}"
+        return tmp_path / "data"
+
+    return run
+
+
 def copy_tree(src: Path, dst: Path) -> Path:
     """A writable copy of a release folder (the fixtures are shared by the session, the
     real samples are read-only)."""

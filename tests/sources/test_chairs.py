@@ -13,10 +13,7 @@ import pytest
 import smplx
 import torch
 import trimesh
-import typer
-import yaml
 from scipy.spatial.transform import Rotation
-from typer.testing import CliRunner
 
 from pipeline.body.forward import body_vertices
 from pipeline.motion.world import object_vertices
@@ -287,32 +284,13 @@ def _official_release(root: Path, models: Path) -> tuple[np.ndarray, np.ndarray]
     return world(out.vertices.numpy()), world(np.concatenate(chair, axis=1))
 
 
-def _stages(tmp_path: Path, root: Path, models: Path) -> Path:
-    """ingest, resample and align of CHAIRS through the real stage commands; the align folder."""
-    from stages.align import align
-    from stages.ingest import ingest
-    from stages.resample import resample
-
-    params = tmp_path / "params.yaml"
-    params.write_text(yaml.safe_dump({
-        "data_dir": str(tmp_path / "data"), "synthetic": True, "sources": {SOURCE: {"root": str(root)}},
-        "body_models": {"root": str(models)}, "executor": {"kind": "serial", "workers": 1, "progress": False},
-        "on_error": "fail", "align": {"tilt_correction": [SOURCE]}}))
-    for stage in (ingest, resample, align):
-        app = typer.Typer()
-        app.command()(stage)
-        result = CliRunner().invoke(app, ["--source", SOURCE, "-p", str(params)])
-        assert result.exit_code == 0, result.output
-    return tmp_path / "data"
-
-
-def test_official_layout_times_and_world_from_metas(tmp_path, body_models_root):
+def test_official_layout_times_and_world_from_metas(tmp_path, body_models_root, run_stages):
     """Times come from the image frame numbers at 30 fps (the missing row stays a gap), and
     the world from metas.json: after align the body and chair are the official world
     vertices up to a shift (no turn, no estimated tilt), within 1 mm in every native frame."""
     root = tmp_path / "chairs"
     body_world, chair_world = _official_release(root, body_models_root)
-    data = _stages(tmp_path, root, body_models_root)
+    data = run_stages(SOURCE, root, align={"tilt_correction": [SOURCE]})
     ingested = StageReader(data / "ingest" / SOURCE)
     (sid,) = ingested.seq_ids
     row = ingested.row(sid)

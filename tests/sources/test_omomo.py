@@ -1,5 +1,7 @@
 """OMOMO adapter: the SYNTHETIC release matches its clips' truth (z-up, scaled templates,
-two-part objects), text is kept, and bad input is named and rejected item by item.
+two-part objects); sequences laid out as the official loader reads them, with a scale that
+varies per frame and per sequence, pose as it poses them after ingest and align; text is
+kept; bad input is named and rejected item by item.
 
 Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
 """
@@ -17,14 +19,17 @@ import numpy as np
 import pytest
 import smplx
 import torch
+import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.io.safe_pickle import load_pickle
-from pipeline.motion.world import object_vertices, transform_sequence
+from pipeline.motion.world import frame_object_vertices, transform_sequence
 from pipeline.sources.base import SourceError
+from pipeline.sources.common import Z_UP_TO_Y_UP
 from pipeline.sources.omomo import ADAPTER, OMOMOAdapter
+from pipeline.store import StageReader
 from pipeline.synth.native import write_source
 from pipeline.synth.objects import object_mesh
 
@@ -49,7 +54,7 @@ def _posed(frames: dict, betas: np.ndarray, gender: str, models: Path, template:
     layer = _layer(str(models), "smplx", gender)
     frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
     body = body_vertices(layer, frames, betas)
-    return body, object_vertices(template, frames["object/rotation"], frames["object/translation"])
+    return body, frame_object_vertices(template, frames)
 
 
 def _clip_frames(clip, idx: np.ndarray) -> dict:
@@ -127,7 +132,7 @@ def _compare(release, models: Path, body_models) -> float:
         truth = _posed(_clip_frames(clip, np.asarray(w.frames)[idx]), clip.betas, clip.gender, models, mesh, np.eye(3))
         body_err, obj_err = _errors(ours, truth, same_vertices=len(mesh) == len(templates[seq.object].vertices))
         print(f"[omomo] {item} ({seq.name}): {seq.n_frames} frames, body {body_err * 1e3:.4f} mm, "
-              f"object {obj_err * 1e3:.4f} mm, scale {seq.extra['object_scale']:.4f}")
+              f"object {obj_err * 1e3:.4f} mm, template scale {seq.extra['template_scale']:.4f}")
         worst = max(worst, body_err, obj_err)
     print(f"[omomo] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f}")
     return worst
@@ -162,7 +167,7 @@ def test_bottom_part_moving_is_rejected(two_part_release, body_models, tmp_path)
     assert err.value.field == "obj_bottom_rot" and "moves up to" in str(err.value)
 
 
-def test_template_holds_the_scale(release):
+def test_template_holds_the_reference_scale(release):
     root = release[0]
     for tpl in ADAPTER.objects(root).values():
         np.testing.assert_allclose(tpl.vertices.mean(0), 0.0, atol=1e-9)
@@ -172,6 +177,87 @@ def test_template_holds_the_scale(release):
 
 def test_world_is_z_up():
     np.testing.assert_array_equal(ADAPTER.world_to_yup, [[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+
+
+# ------------------------------------------------------------------ the official loader's scale
+
+
+def _official_release(root: Path, models: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Two sequences of one object written here as the release lays them out (not by the
+    fixture writer): a joblib dump ``{int: seq}`` with ``obj_scale`` (T,) varying within a
+    sequence (1.00 -> 1.08) and between them (0.95), ``obj_rot`` (T,3,3), ``obj_trans`` (T,3,1),
+    and the raw, uncentred mesh ``captured_objects/box_cleaned_simplified.obj``. Returns per
+    seq_name the official loader's object vertices (``apply_transformation_to_obj_geometry``:
+    ``obj_scale[t] * obj_rot[t] @ v + obj_trans[t]``, z-up) and the frames' scales."""
+    rng = np.random.default_rng(5)
+    box = trimesh.creation.box(extents=(0.6, 0.4, 0.3))
+    box.apply_translation((0.7, -0.3, 0.5))  # the raw mesh is not centred
+    (root / "captured_objects").mkdir(parents=True)
+    box.export(root / "captured_objects" / "box_cleaned_simplified.obj")
+    raw = np.asarray(box.vertices)
+    layer = _layer(str(models), "smplx", "male")
+    expected, data = {}, {}
+    for key, (name, scales) in enumerate({"sub2_box_001": np.linspace(1.0, 1.08, 40),
+                                          "sub2_box_002": np.full(30, 0.95)}.items()):
+        n = len(scales)
+        t = np.linspace(0, 1, n)[:, None]
+        betas = np.zeros((1, 16))
+        betas[0, :10] = rng.normal(0, 0.5, 10)
+        rot = Rotation.from_rotvec(np.c_[0.3 * t, 0.2 * np.sin(3 * t), 1.5 * t]).as_matrix()
+        trans = np.c_[0.2 * t, 0.1 + 0.05 * t, 0.9 + 0.02 * np.sin(5 * t)]
+        pelvis = rest_pelvis(layer, betas[0])
+        data[key] = {
+            "seq_name": name, "gender": "male", "betas": betas.astype(np.float32),
+            "trans": (np.c_[0.1 * t, -0.6 + 0.1 * t, 0.95 + 0 * t]).astype(np.float32),
+            "root_orient": np.tile([np.pi / 2, 0.0, 0.0], (n, 1)).astype(np.float32),  # standing in z-up
+            "pose_body": rng.normal(0, 0.1, (n, 63)).astype(np.float32),
+            "rest_offsets": np.zeros((24, 3), np.float32), "trans2joint": (-pelvis).astype(np.float32),
+            "obj_trans": trans[:, :, None].astype(np.float32), "obj_rot": rot.astype(np.float32),
+            "obj_scale": scales.astype(np.float32), "obj_com_pos": trans.astype(np.float32),
+        }
+        seq = data[key]
+        # the official loader, in float32 as it reads the release
+        v = torch.from_numpy(raw).float()[None].repeat(n, 1, 1)
+        posed = torch.from_numpy(seq["obj_scale"])[:, None, None] * torch.from_numpy(seq["obj_rot"]).bmm(
+            v.transpose(1, 2)) + torch.from_numpy(seq["obj_trans"])
+        expected[name] = (posed.transpose(1, 2).double().numpy(), seq["obj_scale"].astype(np.float64))
+    joblib.dump(data, root / TRAIN)
+    (root / "SYNTHETIC.md").write_text("SYNTHETIC - an OMOMO layout written by tests/sources/test_omomo.py\n")
+    return expected
+
+
+def test_official_scale_per_frame_after_ingest_and_align(tmp_path, body_models_root, run_stages):
+    """Object vertices after ingest and align are the official loader's ``s_t R_t v + t_t`` in
+    every frame (within 1 mm), in the y-up world and up to align's vertical ground shift;
+    neither the scale that varies within a sequence nor the one that differs between
+    sequences of the object is rejected. Guards the old rule (one scale per template, a
+    changing one rejected): posing without ``object/scale`` misses by centimetres."""
+    root = tmp_path / "omomo"
+    expected = _official_release(root, body_models_root)
+    data = run_stages("omomo", root)
+    ingested = StageReader(data / "ingest" / "omomo")
+    assert sorted(ingested.seq_ids) == ["omomo/sub2_box_001", "omomo/sub2_box_002"]
+    assert ingested.manifest().n_rejected == 0
+    spreads = {sid: ingested.row(sid)["object_scale_spread"] for sid in ingested.seq_ids}
+    assert all(spread > 0.02 for spread in spreads.values()), spreads
+    aligned = StageReader(data / "align" / "omomo")
+    template = aligned.objects()["box"]["vertices"].astype(np.float64)
+    reference = np.median([np.median(scales) for _, scales in expected.values()])
+    worst = worst_unscaled = 0.0
+    for clip_id in aligned.seq_ids:
+        row, frames = aligned.row(clip_id), aligned.frames(clip_id)
+        want, scales = expected[row["sequence"].split("/", 1)[1]]
+        rows = slice(row["clip_start"], row["clip_stop"])
+        want = want[rows] @ Z_UP_TO_Y_UP.T + [0.0, -row["ground_offset"], 0.0]
+        # the template holds the object's median scale, object/scale the rest
+        np.testing.assert_allclose(frames["object/scale"], scales[rows] / reference, rtol=1e-6)
+        got = frame_object_vertices(template, frames)
+        worst = max(worst, float(np.linalg.norm(got - want, axis=-1).max()))
+        unscaled = frame_object_vertices(template, {k: v for k, v in frames.items() if k != "object/scale"})
+        worst_unscaled = max(worst_unscaled, float(np.linalg.norm(unscaled - want, axis=-1).max()))
+    print(f"[omomo] official scale per frame: {len(aligned.seq_ids)} clips, object {worst * 1e3:.4f} mm "
+          f"(without object/scale {worst_unscaled * 1e3:.1f} mm), scale spread {spreads}")
+    assert worst < TOLERANCE_M and worst_unscaled > 0.01
 
 
 # ------------------------------------------------------------------ bad input
@@ -215,9 +301,10 @@ def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[st
     add(102, base | {"seq_name": f"sub3_{obj}_102", "trans": nan}, "trans")
     add(103, per_frame(base, slice(0, 1)) | {"seq_name": f"sub3_{obj}_103"}, "trans")
     add(104, base | {"seq_name": "sub3_lamp_104"}, "object")
-    add(105, base | {"seq_name": f"sub3_{obj}_105",
-                     "obj_scale": base["obj_scale"] * np.linspace(1.0, 1.1, n, dtype=np.float32)}, "obj_scale")
-    add(106, base | {"seq_name": f"sub3_{obj}_106", "obj_scale": base["obj_scale"] * np.float32(1.1)}, "obj_scale")
+    zero = base["obj_scale"].copy()
+    zero[4] = 0.0
+    add(105, base | {"seq_name": f"sub3_{obj}_105", "obj_scale": zero}, "obj_scale")
+    add(106, base | {"seq_name": f"sub3_{obj}_106", "obj_scale": base["obj_scale"][:-1]}, "obj_scale")
     add(107, base | {"seq_name": f"sub3_{obj}_107", "obj_rot": base["obj_rot"] * 2}, "obj_rot")
     add(108, base | {"seq_name": f"sub3_{obj}_108"}, "file", file=f"sub3_{obj}_108.json")
     (root / "omomo_text_anno_json_data" / f"sub3_{obj}_108.json").write_text('{"sub3_')
