@@ -62,7 +62,8 @@ OMOMO (SYNTHETIC): joblib dumps `train_diffusion_manip_seq_joints24.p` (subjects
 and `test_diffusion_manip_seq_joints24.p` (subjects 16-17) of `{int: seq}`; each seq a
 dict of seq_name ('sub3_largetable_012'), gender, betas (1,16), trans (T,3), root_orient
 (T,3), pose_body (T,63), rest_offsets (24,3), trans2joint (3,), obj_trans (T,3,1),
-obj_rot (T,3,3), obj_scale (T,), obj_com_pos (T,3) (mop / vacuum add obj_bottom_trans,
+obj_rot (T,3,3), obj_scale (T,) (one scale per object here: the clean truth is rigid; the
+official loader applies it per frame), obj_com_pos (T,3) (mop / vacuum add obj_bottom_trans,
 obj_bottom_rot, obj_bottom_scale). float32, 30 fps, z-up world, SMPL-X gendered, no hand
 pose (zero = flat hands). Objects `captured_objects/<obj>_cleaned_simplified.obj`
 (`_top.obj` / `_bottom.obj` for mop and vacuum), uncentred and unscaled, posed
