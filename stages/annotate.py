@@ -15,15 +15,8 @@ import pyarrow as pa
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from pipeline.exec import make_executor
-from pipeline.exec.stage_loop import (
-    SequenceResult,
-    SequenceTask,
-    StageFailed,
-    load_sequence,
-    run_sequence_stage,
-)
-from pipeline.store import StageReader, StageRefused
+from pipeline.exec.stage_loop import StageFailed, copy_with_columns
+from pipeline.store import StageRefused
 from pipeline.store.tables import REJECT_SCHEMA, read_table
 from pipeline.text.annotations import AnnotationIssue
 from pipeline.text.attach import (
@@ -40,48 +33,17 @@ from pipeline.text.clip_columns import annotate_clips, clip_columns, summary, te
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
-    check_output,
     console,
     fail,
+    open_input,
     params_or_exit,
     print_counts,
-    stage_dir,
     write_metrics,
 )
 
 TEXTS = "texts.parquet"
 TEXT_REJECTS = "text_rejects.parquet"
 MAX_PRINTED = 200  # issues printed one by one; all of them are in text_rejects.parquet
-
-
-def add_columns_worker(task: SequenceTask) -> SequenceResult:
-    """The sequence unchanged, its index row extended by ``task.config[seq_id]``."""
-    row, frames, statics = load_sequence(task)
-    return SequenceResult(outputs=[({**row, **task.config[task.seq_id]}, frames, statics)])
-
-
-def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, columns: dict[str, dict],
-                      progress: bool, tables: dict[str, pa.Table] | None = None, force: bool = False):
-    """Write ``out_dir`` = ``in_dir`` with per-clip index columns added (and ``tables``
-    beside the shards, in the same atomic commit). Serial on purpose: the frames are copied
-    unchanged, so workers would only add pickling of ``columns``."""
-    return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
-                              worker=add_columns_worker, executor=make_executor("serial", 1, progress),
-                              config=columns, on_error="fail", tables=tables, force=force)
-
-
-def open_input(params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None,
-               force: bool = False) -> tuple[StageReader, Path, Path]:
-    """(reader of the input, input folder, output folder): --in / --out or data/<previous|stage>/<source>;
-    stops the stage before any work on an input of another source or an output it may not replace."""
-    src = Path(in_dir or stage_dir(params, previous, source))
-    out = Path(out_dir or stage_dir(params, stage, source))
-    try:
-        reader = StageReader(src, source=source)
-    except (FileNotFoundError, StageRefused) as err:
-        fail(str(err))
-    check_output(out, stage, source, inputs=[src], force=force)
-    return reader, src, out
 
 
 def _report_issues(issues: list[AnnotationIssue]) -> None:

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from pipeline.exec import Executor, ExecutorUnavailable, make_executor
-from pipeline.store import OutputDirError, StageRefused, check_output_dir
+from pipeline.store import OutputDirError, StageReader, StageRefused, check_output_dir
 from schemas.params import Params, ParamsError, load_params
 
 console = Console(stderr=True, soft_wrap=True)
@@ -75,6 +75,20 @@ def check_output(out: Path, stage: str, source: str = "", inputs: Iterable[Path]
         check_output_dir(out, stage, source, inputs=inputs, force=force)
     except OutputDirError as err:
         fail(str(err))
+
+
+def open_input(params: Params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None,
+               force: bool = False) -> tuple[StageReader, Path, Path]:
+    """(reader of the input, input folder, output folder): --in / --out or data/<previous|stage>/<source>;
+    stops the stage before any work on an input of another source or an output it may not replace."""
+    src = Path(in_dir or stage_dir(params, previous, source))
+    out = Path(out_dir or stage_dir(params, stage, source))
+    try:
+        reader = StageReader(src, source=source)
+    except (FileNotFoundError, StageRefused) as err:
+        fail(str(err))
+    check_output(out, stage, source, inputs=[src], force=force)
+    return reader, src, out
 
 
 @contextmanager

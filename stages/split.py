@@ -13,6 +13,7 @@ from pathlib import Path
 
 import typer
 
+from pipeline.exec.stage_loop import copy_with_columns
 from pipeline.split.assign import (
     SPLITS,
     as_clips,
@@ -22,12 +23,12 @@ from pipeline.split.assign import (
     unmatched_official,
 )
 from schemas.split import TASKS
-from stages.annotate import copy_with_columns, open_input
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
     console,
     fail,
+    open_input,
     params_or_exit,
     print_counts,
     write_metrics,

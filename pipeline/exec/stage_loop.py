@@ -4,6 +4,7 @@ worker, write what comes back (or reject it) in input order.
 A worker gets a picklable `SequenceTask` and returns a `SequenceResult`: zero or more
 output sequences (a sequence may be split into clips) and rejects for parts it dropped.
 The stage process alone writes the output (one writer per shard).
+`copy_with_columns` is the loop of a stage that only adds index columns (annotate, split).
 
 Refused before any work: an input written for another source, an output folder the stage
 may not replace (`pipeline.store.output`). A damaged input shard stops the stage whatever
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from pipeline.exec.executors import Executor
+from pipeline.exec.executors import Executor, SerialExecutor
 from pipeline.store import StageReader, StageWriter
 from pipeline.store.errors import NothingWritten, StageRefused
 
@@ -129,3 +130,19 @@ def run_sequence_stage(
         for key, value in sorted(shared.items()):
             writer.add_static(key, value)
     return writer
+
+
+def add_columns_worker(task: SequenceTask) -> SequenceResult:
+    """The sequence unchanged, its index row extended by ``task.config[seq_id]``."""
+    row, frames, statics = load_sequence(task)
+    return SequenceResult(outputs=[({**row, **task.config[task.seq_id]}, frames, statics)])
+
+
+def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, columns: dict[str, dict],
+                      progress: bool, tables: dict[str, pa.Table] | None = None, force: bool = False) -> StageWriter:
+    """Write ``out_dir`` = ``in_dir`` with per-clip index columns added (and ``tables``
+    beside the shards, in the same atomic commit). Serial on purpose: the frames are copied
+    unchanged, so workers would only add pickling of ``columns``."""
+    return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
+                              worker=add_columns_worker, executor=SerialExecutor(progress=progress),
+                              config=columns, on_error="fail", tables=tables, force=force)
