@@ -525,7 +525,6 @@ stages:
         - pipeline/exec
         - pipeline/split
         - pipeline/store
-        - pipeline/text
         - schemas/__init__.py
         - schemas/agree.py
         - schemas/annotate.py
@@ -536,7 +535,6 @@ stages:
         - schemas/shards.py
         - schemas/split.py
         - stages/__init__.py
-        - stages/annotate.py
         - stages/cli.py
         - stages/common.py
         - stages/split.py
