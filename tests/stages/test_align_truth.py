@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from pipeline.body.forward import body_vertices
 from pipeline.body.models import body_layer
-from pipeline.motion.world import object_vertices
+from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
 
 SOURCES = ["grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd"]
@@ -112,8 +112,8 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         worst_body = max(worst_body, np.abs(va @ R.T + shift - vt).max())
         tpl_a = aligned.objects()[row["object"]]["vertices"]
         tpl_t = truth.objects()[t_row["object"]]["vertices"]
-        oa = object_vertices(tpl_a, a["object/rotation"], a["object/translation"])
-        ot = object_vertices(tpl_t, t["object/rotation"], t["object/translation"])
+        oa = frame_object_vertices(tpl_a, a)  # with object/scale (OMOMO)
+        ot = frame_object_vertices(tpl_t, t)
         if tpl_a.shape != tpl_t.shape:
             ia, it = shared_vertices(tpl_a, tpl_t)
             assert len(ia) >= 0.8 * min(len(tpl_a), len(tpl_t)), f"{clip_id}: templates share {len(ia)} vertices"
