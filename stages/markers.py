@@ -114,6 +114,17 @@ def markers(
         fail(str(err))
     out = out_dir or stage_dir(params, "markers", source)
     check_output(out, "markers", source, inputs=[src], force=force)  # before the object assets
+    # every (family, gender) the clips use, up front: a missing model stops the stage once
+    used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
+    try:
+        check_body_models(params.body_models.root, used)
+    except BodyModelError as err:
+        fail(str(err))
+    for family, name in sorted(m.sets.items()):  # a set that is absent stops the stage before any work
+        try:
+            load_marker_set(name, params.body_models.root)
+        except ValueError as err:
+            fail(f"markers.sets.{family}: {err}")
     basis = _basis(params)
     acfg = AssetConfig(n_points=m.object_points, seed=params.seed, sdf_spacing=m.sdf_spacing,
                        sdf_padding=m.sdf_padding)
@@ -130,18 +141,7 @@ def markers(
             bad_objects[name] = str(err)
     for why in bad_objects.values():
         console.print(f"[yellow]rejected object[/yellow] {why}", highlight=False)
-    for family, name in sorted(m.sets.items()):  # a set that is absent stops the stage before any work
-        try:
-            load_marker_set(name, params.body_models.root)
-        except ValueError as err:
-            fail(f"markers.sets.{family}: {err}")
     config = derived_config(params, reader, objects)
-    # every (family, gender) the clips use, up front: a missing model stops the stage once
-    used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
-    try:
-        check_body_models(params.body_models.root, used)
-    except BodyModelError as err:
-        fail(str(err))
     try:
         writer = run_sequence_stage(
             stage="markers", source=source, in_dir=src, out_dir=out, worker=markers_worker,
