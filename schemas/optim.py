@@ -1,5 +1,6 @@
-"""params.yaml sections `correct`, `augment`, `filter`: every knob of correction,
-augmentation and filtering, with the published values as defaults.
+"""params.yaml sections `hand_limits`, `correct`, `augment`, `filter`: every knob of the
+range-of-motion prior, correction, augmentation and filtering, with the published values as
+defaults.
 
 Published (paper, supplementary, reference settings in ../shared/reference/optimization.md)
 are marked [paper] or [ref]; the others are ours, chosen on the synthetic fixtures and
@@ -38,10 +39,8 @@ class CorrectParams(_Optimisation):
     surface_vertices: int = Field(1000, ge=50, le=20000)
     """[ours] farthest-point samples of the body off the hands (metrics and full-body step)."""
     body_hand_vertices: int | None = Field(400, ge=10, le=5000)
-    """[ours] farthest-point samples per hand in the full-body step (null: every hand vertex)
-    ..."""
-    hand_vertices: int | None = Field(400, ge=10, le=5000)
-    """[ours] ... and in the hand step (null: every one; the metrics always use every one)."""
+    """[ours] farthest-point samples per hand in the full-body step (null: every hand vertex;
+    the hand step and the quality figures always use every one)."""
     lr_anneal: bool = True
     """[ours] cosine-anneal every step's learning rate to 0 over its iterations."""
     adam_eps: float = Field(1e-3, gt=0)
@@ -58,6 +57,11 @@ class CorrectParams(_Optimisation):
     body_contact_weight: float = Field(1.0, ge=0)
     """[ours] contact promotion over the body: per frame and part (each hand, the rest) its
     closest distance to the object, scaled by the part's c_i (see `pipeline.optim.full_body`)."""
+    contact_keep_weight: float = Field(2.0, ge=0)
+    """[ours] contact keeping: a body vertex within contact_touch_m of the object at the input
+    may not leave that band (beyond touch - tolerance: its input distance); above the
+    penetration weight, so a penetration is mended only as far as the contacts around it allow
+    (the reference settings' contact consistency, per vertex)."""
     contact_tolerance_m: float = Field(0.002, ge=0, le=0.05)
     """[ours] penetration and gaps up to this are left alone in the full-body step (the SDF
     grid's own error near the surface is ~1 mm)."""
@@ -79,10 +83,25 @@ class CorrectParams(_Optimisation):
     leaves millimetres of frame-to-frame chatter: the jitter it adds is measured in tests."""
     human_reconstruction_weight: float = Field(100.0, ge=0)
     """[ours] lambda_rec on the change of human pose (6D) and root (m) per frame."""
-    object_reconstruction_weight: float = Field(10.0, ge=0)
+    object_reconstruction_weight: float = Field(100.0, ge=0)
     """[ours] lambda_rec on the change of object rotation (6D) and translation (m) per frame;
-    lower than the human's so a contact error is mended by the object first (object tracks
-    of the sources are the less reliable part, and moving them changes no body motion)."""
+    as the human's: a penetration is mended by both (lower, the object took most of it and
+    left its clean track, e.g. the fixture's GRAB objects)."""
+    object_free: bool = False
+    """[ours] let the full-body step move the object (a smooth curve, see below); false: the
+    body alone mends contact and penetration, the captured object track is kept as it is."""
+    object_knot_frames: int = Field(10, ge=1, le=1000)
+    """[ours] the object's change in the full-body step is a cubic B-spline with control
+    points this many frames apart (free per frame, the object chased the noisy hands)."""
+    object_smooth_velocity_weight: float = Field(0.0, ge=0)
+    """[ours] lambda_smooth on squared frame-to-frame changes of the object pose ... (0: the
+    spline cannot add chatter, and smoothing the captured track pulls a clean one off its
+    path) ..."""
+    object_smooth_acceleration_weight: float = Field(0.0, ge=0)
+    """[ours] ... and on their second differences."""
+    contact_moves_object: bool = False
+    """[ours] let the contact term pull the object as well as the body (false: the object
+    pose is detached in it, so gaps are closed by the body; it answers penetration only)."""
 
     hand_iterations: int = Field(300, ge=0, le=100000)
     """[ref] Adam iterations of the hand step (reference settings: 400-1000)."""
@@ -94,10 +113,14 @@ class CorrectParams(_Optimisation):
     """[ref] E_pene at hand vertices (object SDF)."""
     hand_smooth_weight: float = Field(10.0, ge=0)
     """[ours] squared velocity + acceleration of the hand pose (axis-angle)."""
+    hand_hold_weight: float = Field(10.0, ge=0)
+    """[ref] (1 - c_i) ||h - h*||^2: a hand out of contact stays where it was (official code: 0.1
+    per squared radian summed, ours per frame)."""
     hand_prior_weight: float = Field(100.0, ge=0)
     """[ours] squared range-of-motion violations per hand-pose component."""
     hand_limits: Path | None = None
-    """Range-of-motion limits file (JSON, `pipeline.optim.hand_limits`); null: the packaged one."""
+    """Range-of-motion limits file (JSON, `pipeline.optim.hand_limits`; the hand-limits stage
+    writes it); null: no range-of-motion prior (library use; the correct stage needs the file)."""
 
     @model_validator(mode="after")
     def _contact_ramp(self) -> CorrectParams:
@@ -105,6 +128,17 @@ class CorrectParams(_Optimisation):
         at_most(self, "contact_touch_m", "contact_release_m", "the contact indicator ramps down from "
                 "touch to release", strict=True)
         return self
+
+
+class HandLimitsParams(_Section):
+    sources: list[str] = Field(default_factory=lambda: ["grab"], min_length=1)
+    """[paper] the sources with captured hands whose aligned hand poses give the limits (GRAB)."""
+    percentile: float = Field(0.5, ge=0, lt=50)
+    """[ours] per axis-angle component the limits are the p and 100 - p percentiles ..."""
+    margin: float = Field(0.1, ge=0, le=1)
+    """[ours] ... widened by this (radians) on each side."""
+    out: Path = Path("data/hand_limits/hand_limits.json")
+    """Where the hand-limits stage writes the file (correct.hand_limits reads it)."""
 
 
 class AugmentParams(_Optimisation):
@@ -158,8 +192,9 @@ class AugmentParams(_Optimisation):
 class FilterParams(_Section):
     captured: bool = False
     """Also filter captured (corrected) clips, not only augmented ones."""
-    max_displacement_m: float = Field(0.25, gt=0)
-    """[ours] unreasonable displacement: a larger object offset ..."""
+    max_displacement_m: float = Field(0.12, gt=0)
+    """[ours] unreasonable displacement: a larger object offset (below the largest offset
+    augment draws, or it never fires: the filter stage stops then) ..."""
     max_object_ground_penetration_m: float = Field(0.02, ge=0)
     """[ours] ... or the displaced object sinking this far below the ground."""
     max_penetration_m: float = Field(0.03, ge=0)

@@ -20,7 +20,9 @@
 3. The report carries what `pipeline.optim.filter.filter_clip` judges: the offset, the
    displaced object's lowest point, penetration, self-penetration and jitter of the
    augmented clip and of its parent, the final alignment error; and how well contacts were
-   kept (the change of the distance to the object of the parent's contact vertices).
+   kept (the change of the distance to the object of the parent's contact vertices). Its
+   figures are taken on `pipeline.quality.surface.quality_surface`, the vertices the
+   correction's figures are taken on, whatever sample E_align uses.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
 from pipeline.quality.distances import posed_object_points
 from pipeline.quality.posed import pose_frames
-from pipeline.quality.surface import layer_surface
+from pipeline.quality.surface import layer_surface, quality_surface
 from schemas.optim import AugmentParams
 
 CHUNK_FRAMES = 16  # frames per block of the vertex-to-object-point distance search
@@ -54,6 +56,11 @@ def draw_offset(lowest_height: float, params: AugmentParams, seed: int) -> np.nd
     if lowest_height <= params.ground_contact_m:
         offset[1] = 0.0
     return offset
+
+
+def max_offset(params: AugmentParams) -> float:
+    """The largest offset (m) `draw_offset` can draw: the corner of its box."""
+    return float(np.linalg.norm([params.horizontal_range_m, params.vertical_range_m, params.horizontal_range_m]))
 
 
 def alignment_pairs(vertices: torch.Tensor, signed_distance: torch.Tensor, object_points: torch.Tensor,
@@ -139,11 +146,12 @@ def augment_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
             out = moved
         else:
             out = {**moved, **out}
-    parent_q = clip_quality(frames, betas, layer, object_assets, surface=surface)
-    q = clip_quality(out, betas, layer, object_assets, surface=surface)
+    # figures on the quality sample, as correct_clip's: the table's rows compare like with like
+    parent_q = clip_quality(frames, betas, layer, object_assets)
+    q = clip_quality(out, betas, layer, object_assets)
     report.update({f"parent_{k}": v for k, v in parent_q.items()})
     report.update(q)
-    report.update(_kept_contacts(frames, out, betas, layer, object_assets, surface, params))
+    report.update(_kept_contacts(frames, out, betas, layer, object_assets, quality_surface(layer), params))
     report["seconds"] = time.perf_counter() - started
     return out, report
 

@@ -16,12 +16,12 @@ import numpy as np
 
 from pipeline.geometry.rotations import matrix_to_axis_angle
 from pipeline.optim.full_body import full_body_correction
-from pipeline.optim.hand_limits import load_hand_limits
-from pipeline.optim.hands import hand_correction
+from pipeline.optim.hand_limits import HandLimits, load_hand_limits
+from pipeline.optim.hands import hand_correction, hand_surface
 from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
 from pipeline.quality.posed import pose_frames
-from pipeline.quality.surface import hand_joint_ids, layer_surface
+from pipeline.quality.surface import hand_joint_ids, layer_surface, quality_surface
 from schemas.optim import CorrectParams
 
 
@@ -34,45 +34,50 @@ def _prefixed(figures: dict[str, float], prefix: str) -> dict[str, float]:
 
 
 def correct_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object_assets: dict,
-                 params: CorrectParams | None = None) -> tuple[dict[str, np.ndarray], dict]:
+                 params: CorrectParams | None = None,
+                 hand_limits: HandLimits | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """Corrected pose arrays of one clip and a report of figures.
 
     frames: the contract arrays of one clip (y-up, metres, 30 fps); betas (B,); layer: its
     smplx layer (`pipeline.body.models.body_layer`, SMPL-H or SMPL-X); object_assets: the
-    object's assets (``sdf_*``, ``sample_points``). Report keys: ``status`` (corrected |
-    no_contact | diverged), ``diverged`` (the failing step and figure, or ""), quality
-    figures before and after (``before_*``, ``after_*``, see `clip_quality`), the loss at the
-    start and end of each step, ``device`` and ``seconds``.
+    object's assets (``sdf_*``, ``sample_points``); hand_limits: the hand step's
+    range-of-motion prior (default: the file ``params.hand_limits``; neither: no prior).
+    Report keys: ``status`` (corrected | no_contact | diverged), ``diverged`` (the failing
+    step and figure, or ""), quality figures before and after (``before_*``, ``after_*``,
+    see `clip_quality`), the loss at the start and end of each step, ``hand_prior`` (where
+    the limits came from, or "none"), ``device`` and ``seconds``.
     """
     params = params or CorrectParams()
     started = time.perf_counter()
+    if hand_limits is None and params.hand_limits is not None:
+        hand_limits = load_hand_limits(params.hand_limits)
     ctx = prepare(frames, betas, layer, object_assets, params.device, params.threads)
-    surface = layer_surface(layer, params.surface_vertices)
-    before = clip_quality(frames, betas, layer, object_assets, surface=surface)
-    report: dict = {"status": "corrected", "diverged": "", "device": str(ctx.device), **_prefixed(before, "before_")}
+    surface = quality_surface(layer)
+    before = clip_quality(frames, betas, layer, object_assets)
+    report: dict = {"status": "corrected", "diverged": "", "device": str(ctx.device),
+                    "hand_prior": hand_limits.source if hand_limits is not None else "none",
+                    **_prefixed(before, "before_")}
     if ctx.closest_distance(surface) > params.contact_release_m:
         report.update(status="no_contact", seconds=time.perf_counter() - started, **_prefixed(before, "after_"))
         return _copy(frames), report
-    out, step_report, failure = _optimise(ctx, layer, params)
+    out, step_report, failure = _optimise(ctx, layer, params, hand_limits)
     report.update(step_report)
     if failure:
         report.update(status="diverged", diverged=failure, seconds=time.perf_counter() - started,
                       **_prefixed(before, "after_"))
         return _copy(frames), report
-    after = clip_quality(out, betas, layer, object_assets, surface=surface)
+    after = clip_quality(out, betas, layer, object_assets)
     report.update(seconds=time.perf_counter() - started, **_prefixed(after, "after_"))
     return out, report
 
 
-def _optimise(ctx: ClipContext, layer, params: CorrectParams) -> tuple[dict[str, np.ndarray], dict, str]:
+def _optimise(ctx: ClipContext, layer, params: CorrectParams,
+              limits: HandLimits | None) -> tuple[dict[str, np.ndarray], dict, str]:
     """Both steps on a prepared clip: (frames, step figures, failure or "")."""
     report = {}
     started = time.perf_counter()
     body_surface = layer_surface(layer, params.surface_vertices, params.body_hand_vertices)
-    all_hands = None
-    if params.body_hand_vertices is not None:
-        full = layer_surface(layer, params.surface_vertices)
-        all_hands = full.subset(full.hands)
+    all_hands = hand_surface(layer) if params.body_hand_vertices is not None else None
     body, obj, result = full_body_correction(ctx, body_surface, params, all_hands)
     report.update(body_loss_start=result.start, body_loss_end=result.final, body_iterations=result.iterations,
                   body_seconds=time.perf_counter() - started)
@@ -82,12 +87,10 @@ def _optimise(ctx: ClipContext, layer, params: CorrectParams) -> tuple[dict[str,
     transl = body.transl.detach()
     obj_r, obj_t = obj.rotation().detach(), obj.translation.detach()
     left, right = hand_joint_ids(rotations.shape[1])
-    hand_surface = layer_surface(layer, params.surface_vertices, params.hand_vertices)
     hand_pose = matrix_to_axis_angle(rotations[:, left + right])
-    limits = load_hand_limits(params.hand_limits)
     started = time.perf_counter()
     new_hands, result = hand_correction(ctx, hand_pose, rotations, transl, obj_r, obj_t,
-                                        hand_surface.subset(hand_surface.hands), limits, params)
+                                        hand_surface(layer), limits, params)
     report.update(hand_loss_start=result.start, hand_loss_end=result.final, hand_iterations=result.iterations,
                   hand_seconds=time.perf_counter() - started)
     if result.diverged:

@@ -10,14 +10,28 @@ owns them.
 Contact promotion over the whole body needs a choice the paper leaves open: summing
 every vertex's distance would pull the whole body onto the object and squeeze it in.
 Here E_cont closes gaps: per frame and per body part (left hand, right hand, the rest),
-the part's closest distance to the object, kept at zero once it touches, scaled by the
-part's contact indicator c_i at the input. The rest of the body keeps its contacts: where
-it was within the touch distance, its closest distance may not grow past its input value
-(the ramp would pull a forearm that merely passes near the object onto it; the reference
-settings' contact consistency term). Both this and the penetration term leave
+the part's closest distance to the object, kept at zero once it touches, in the frames
+where the part touches at the input (closest distance within the touch distance: c_i = 1).
+The ramp of c_i would pull every approaching hand onto the object in the frames before
+it grasps (a hand 5 cm off has c_i = 0.6), moving it centimetres away from where it was;
+the hand step keeps the paper's ramp for the fingers. The rest of the body keeps its
+contacts: where it was within the touch distance, its closest distance may not grow past
+its input value (the reference settings' contact consistency term). Both this and the penetration term leave
 ``contact_tolerance_m`` alone, the SDF grid's own error: without it, touching vertices
 alternate between pulled in and pushed out, and the object slides along the hand.
 Conforming the hand to the object is left to the hand step.
+
+The object stays where it was captured unless ``object_free``: gaps are closed, and
+penetrations mended, by moving the body. Free per frame and pulled by contact, the object
+chased the noisy rigid hands frame by frame (the fixture's GRAB and CHAIRS objects, clean
+in the source, gained jitter and moved by centimetres). With ``object_free`` its change is
+a smooth curve over the clip (`pipeline.optim.parametrisation.ObjectPose`, control points
+``object_knot_frames`` apart), so no per-frame chatter can arise, and the contact term
+still leaves it alone (its pose is detached there unless ``contact_moves_object``); it
+answers penetration, contact keeping and the ground. On the fixture build a free object
+moved off the clean truth where contact keeping held it against the body it had sunk into
+(BEHAVE's large box, 12.9 -> 15.3 mm mean vertex error), while the body alone mended
+penetration as far as the contacts allow; hence the default.
 
 Only (frame, vertex) pairs that are within the release distance plus ``CANDIDATE_MARGIN``
 of the object at the input enter the object terms, and only vertices near the ground the
@@ -35,7 +49,6 @@ from pipeline.optim.loop import LoopResult, minimise
 from pipeline.optim.parametrisation import BodyPose, ObjectPose
 from pipeline.optim.runtime import ClipContext
 from pipeline.quality.distances import object_frame, posed_object_points
-from pipeline.quality.metrics import contact_indicator
 from pipeline.quality.surface import SurfaceSample
 from schemas.optim import CorrectParams
 
@@ -96,7 +109,8 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
     p = params
     device, dtype = ctx.device, torch.float32
     transl, obj_t = ctx.tensors["body/transl"], ctx.tensors["object/translation"]
-    body, obj = BodyPose(ctx.rotations, transl).to(device), ObjectPose(ctx.object_rotation, obj_t).to(device)
+    body = BodyPose(ctx.rotations, transl).to(device)
+    obj = ObjectPose(ctx.object_rotation, obj_t, p.object_knot_frames).to(device)
     verts, sd = ctx.posed(surface)  # (T,K,3), (T,K)
     with torch.no_grad():
         near = sd < p.contact_release_m + CANDIDATE_MARGIN
@@ -116,14 +130,20 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
         if all_hands is not None:
             offset = (closest - _part_closest(ctx.posed(all_hands)[1], _parts(all_hands, device))).clamp_min(0.0)
             offset[:, 2] = 0.0
-        indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
-        indicator[:, 2] = (closest[:, 2] <= p.contact_touch_m).to(dtype)
-        indicator = indicator * part_weight
+        indicator = ((closest - offset) <= p.contact_touch_m).to(dtype) * part_weight  # c_i = 1 frames
         allowance = p.contact_tolerance_m + offset  # how far a part may stay off the object
         allowance[:, 2] = closest[:, 2].clamp_min(p.contact_tolerance_m)
         pair_index = torch.nonzero(near.reshape(-1)).reshape(-1)  # flat (frame, vertex) of each pair
         pair_frame, pair_vertex = pair_index // near.shape[1], pair_index % near.shape[1]
         pair_region = region[pair_vertex]
+        # contact keeping: a (frame, vertex) pair off the hands touching at the input may not
+        # leave the touch band (beyond touch - tolerance: its input distance) while a
+        # penetration is mended; the hands' contacts are the gap term's and the hand step's
+        pair_sd = sd.reshape(-1).index_select(0, pair_index)
+        touching = (pair_sd < p.contact_touch_m) & ~hands[pair_vertex]
+        keep_index = torch.nonzero(touching).reshape(-1)
+        keep_bound = pair_sd[keep_index].clamp_min(p.contact_touch_m - p.contact_tolerance_m)
+        keep_region = pair_region[keep_index]
         gaps = _Gaps(pair_frame, parts[:, pair_vertex], indicator, allowance, ctx.n_frames)
         low_index = torch.nonzero(low.reshape(-1)).reshape(-1)
         low_weight = weights[low_index % low.shape[1]]
@@ -135,35 +155,46 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
         target_obj, target_obj_t = obj.rot6d.detach().clone(), obj_t.detach().clone()
     n_frames = ctx.n_frames
     squared = p.reconstruction_norm == "squared"
+
     obj_s = ctx.object_scale  # (T,) the object's size over its template, or None
     pair_scale = None if obj_s is None else obj_s.index_select(0, pair_frame)
 
+    def pair_distances(verts: torch.Tensor, obj_r: torch.Tensor, obj_t: torch.Tensor) -> torch.Tensor:
+        local = object_frame(verts, obj_r, obj_t, obj_s).reshape(-1, 3).index_select(0, pair_index)
+        return ctx.sdf.lookup(local) if pair_scale is None else ctx.sdf.lookup(local) * pair_scale
+
     def objective(ramp: float):
         verts, joints = skinning(body.rotations(), body.transl)
-        obj_r = obj.rotation()
-        sd = ctx.sdf.lookup(object_frame(verts, obj_r, obj.translation, obj_s).reshape(-1, 3).index_select(0, pair_index))
-        sd = sd if pair_scale is None else sd * pair_scale
+        obj_r, obj_t = obj.rotation(), obj.translation
+        sd = pair_distances(verts, obj_r, obj_t)
+        # contact moves the body: the object is a fixed target in it (see the module docstring)
+        sd_contact = sd if p.contact_moves_object else pair_distances(verts, obj_r.detach(), obj_t.detach())
         heights = verts[..., 1].reshape(-1).index_select(0, low_index)
         terms = {
             "penetration": ramp * p.body_penetration_weight
             * (pair_region * (-sd - p.contact_tolerance_m).clamp_min(0.0)).sum() / n_frames,
-            "contact": ramp * p.body_contact_weight * gaps(sd),
+            "contact": ramp * p.body_contact_weight * gaps(sd_contact),
+            "contact_keep": ramp * p.contact_keep_weight
+            * (keep_region * (sd.index_select(0, keep_index) - keep_bound).clamp_min(0.0)).sum() / n_frames,
             "ground": p.ground_weight * (
                 (low_weight * (-heights).clamp_min(0.0)).sum() / n_frames
-                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj.translation, obj_s)[..., 1])),
+                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj_t, obj_s)[..., 1])),
             "foot_skate": p.foot_skate_weight * losses.foot_skate(joints[:, list(FOOT_JOINTS)], planted),
             "smooth": sum(losses.smoothness(x, p.smooth_velocity_weight, p.smooth_acceleration_weight)
-                          for x in (body.rot6d, body.transl, obj.rot6d, obj.translation)),
+                          for x in (body.rot6d, body.transl))
+            + sum(losses.smoothness(x, p.object_smooth_velocity_weight, p.object_smooth_acceleration_weight)
+                  for x in (obj.rot6d, obj_t)),
             "reconstruction": p.human_reconstruction_weight * (
                 losses.reconstruction(body.rot6d, target_body, squared)
                 + losses.reconstruction(body.transl, target_transl, squared))
             + p.object_reconstruction_weight * (
                 losses.reconstruction(obj.rot6d, target_obj, squared)
-                + losses.reconstruction(obj.translation, target_obj_t, squared)),
+                + losses.reconstruction(obj_t, target_obj_t, squared)),
         }
         return sum(terms.values()), terms
 
-    result = minimise([*body.parameters(), *obj.parameters()], objective, p.body_iterations, p.body_lr,
+    free = [*body.parameters(), *obj.parameters()] if p.object_free else list(body.parameters())
+    result = minimise(free, objective, p.body_iterations, p.body_lr,
                       p.divergence_factor, p.body_ramp_iterations, p.lr_anneal, p.divergence_floor,
                       p.adam_eps, n_frames)
     return body, obj, result

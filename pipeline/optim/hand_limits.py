@@ -5,11 +5,10 @@ with captured hands. Here a limits file holds, per hand, the lower and upper bou
 of the 15 x 3 axis-angle components (relative to the flat hand): a low and a high
 percentile of the values in the data, widened by a margin. `estimate_hand_limits` does
 the statistics on any hand poses, `hand_limits_from_stages` reads them from stage outputs
-with real hands (e.g. ``data/align/grab``), `save_hand_limits` writes the file.
-
-The packaged file ``data/hand_limits.json`` is SYNTHETIC: it comes from the clean hand
-poses of the toolkit's synthetic fixture clips (see its ``source`` field); re-estimate it
-from GRAB for real data and point ``correct.hand_limits`` at the result.
+with captured hands (``data/align/grab``), `save_hand_limits` writes the file. The
+``hand-limits`` stage (stages/hand_limits.py) writes it from the sources that
+``hand_limits.sources`` names, and ``correct.hand_limits`` points the correction at it; on
+the fixture build that is the SYNTHETIC GRAB fixture, and the file's ``source`` says so.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-PACKAGED = Path(__file__).resolve().parent / "data" / "hand_limits.json"
 SIDES = ("left", "right")
 HAND_KEYS = {"left": "body/left_hand_pose", "right": "body/right_hand_pose"}
 
@@ -61,7 +59,8 @@ def estimate_hand_limits(left: np.ndarray, right: np.ndarray, percentile: float 
 def hand_limits_from_stages(stage_dirs: list[str | os.PathLike], percentile: float = 0.5,
                             margin: float = 0.1) -> HandLimits:
     """`estimate_hand_limits` over every sequence of the given stage outputs (their
-    ``body/left_hand_pose``, ``body/right_hand_pose`` arrays); use sources with real hands."""
+    ``body/left_hand_pose``, ``body/right_hand_pose`` arrays); use sources with captured
+    hands. The ``source`` field names the folders, and says SYNTHETIC when one is."""
     from pipeline.store.stage import StageReader
 
     left, right = [], []
@@ -73,7 +72,9 @@ def hand_limits_from_stages(stage_dirs: list[str | os.PathLike], percentile: flo
             right.append(frames[HAND_KEYS["right"]])
     if not left:
         raise ValueError(f"hand_limits_from_stages: no sequences in {[str(d) for d in stage_dirs]}")
-    source = "hand poses of every sequence in " + ", ".join(str(d) for d in stage_dirs)
+    synthetic = any(StageReader(folder).synthetic for folder in stage_dirs)
+    source = ("SYNTHETIC: " if synthetic else "") + "hand poses of every sequence in " + ", ".join(
+        str(d) for d in stage_dirs)
     return estimate_hand_limits(np.concatenate(left), np.concatenate(right), percentile, margin, source)
 
 
@@ -84,11 +85,11 @@ def save_hand_limits(limits: HandLimits, path: str | os.PathLike) -> None:
     Path(path).write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def load_hand_limits(path: str | os.PathLike | None = None) -> HandLimits:
-    """The limits in ``path`` (default: the packaged SYNTHETIC file)."""
-    path = Path(path) if path is not None else PACKAGED
+def load_hand_limits(path: str | os.PathLike) -> HandLimits:
+    """The limits in the file ``path`` (as `save_hand_limits` writes it)."""
+    path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"hand limits file {path} does not exist")
+        raise FileNotFoundError(f"hand limits file {path} does not exist (the hand-limits stage writes it)")
     doc = json.loads(path.read_text())
     for key in ("source", "procedure", "n_frames", "lower", "upper"):
         if key not in doc:
@@ -98,21 +99,3 @@ def load_hand_limits(path: str | os.PathLike | None = None) -> HandLimits:
                           doc["procedure"], int(doc["n_frames"]))
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
-
-
-def synthetic_hand_limits(body_models_root: str | os.PathLike, percentile: float = 0.5,
-                          margin: float = 0.1) -> HandLimits:
-    """The packaged file's procedure: the clean hands of every synthetic fixture clip
-    (`pipeline.synth.motions.fixture_clips(source)` of the seven sources, scale 1, seed 0,
-    sampled at 30 fps)."""
-    from pipeline.synth.motions import SOURCES, fixture_clips
-
-    left, right = [], []
-    for source in SOURCES:
-        for spec in fixture_clips(source):
-            clip = spec.sample(30.0, body_models_root)
-            left.append(clip.left_hand_pose)
-            right.append(clip.right_hand_pose)
-    source = ("SYNTHETIC: clean hand poses of the toolkit's fixture clips (pipeline.synth.motions."
-              "fixture_clips of all seven sources, scale 1, seed 0, 30 fps), not captured hands")
-    return estimate_hand_limits(np.concatenate(left), np.concatenate(right), percentile, margin, source)

@@ -1,10 +1,21 @@
 """Step 2 of correction: hand correction, only the hand poses free.
 
-E = l_cont E_cont + l_pene E_pene + l_smooth E_smooth + l_prior E_prior (paper, "Hand
-Correction" and supplementary): E_cont = sum_i c_i sum_j d_j[i] over every vertex j of the
-hand, c_i the contact indicator of that hand's closest distance at the step's input; E_pene
-the object SDF at the hand vertices (the cheap symmetric form of the paper's human SDF at
-object vertices); E_smooth on the hand pose; E_prior the range-of-motion limits.
+E = l_cont E_cont + l_pene E_pene + l_smooth E_smooth + l_prior E_prior + l_hold E_hold
+(paper, "Hand Correction" and supplementary): E_cont = sum_i c_i sum_j d_j[i] over the
+vertices j of the hand's palm side, c_i the contact indicator of that hand's closest
+distance at the step's input; E_pene the object SDF at the hand vertices (the cheap
+symmetric form of the paper's human SDF at object vertices); E_smooth on the hand pose;
+E_prior the range-of-motion limits; E_hold = (1 - c_i) ||h_i - h*_i||^2 keeps a hand away
+from contact where it was. The palm side and E_hold follow the official correction code
+(wzyabcas/InterAct hoi_correction/optimize_hand_behave.py: contact over "half of the hand,
+inside of the palm's side ... without introducing severe penetration", and a pull to the
+input pose weighted by 1 - c_i): pulling the back of the hand onto the object as well
+curls the fingers into it. The palm side here is the hand vertices whose rest-pose normal
+points down (the flat hands of the SMPL-H / SMPL-X rest pose face the floor), about half.
+
+Both object terms are taken at every vertex of the hands, never at a sample: contact pulls
+the vertices it sees onto the surface, and with a sample the vertices between them sank
+into the object unseen by the penetration term (tests/optim/test_hands.py reproduces it).
 
 Only frames where a hand comes within the release distance of the object are skinned:
 elsewhere c_i = 0 and no hand vertex can penetrate, so those frames feel only the
@@ -13,7 +24,9 @@ smoothness and the prior.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+import trimesh
 
 from pipeline.body.skinning import SubsetSkinner
 from pipeline.geometry.rotations import axis_angle_to_matrix
@@ -23,16 +36,30 @@ from pipeline.optim.loop import LoopResult, minimise
 from pipeline.optim.runtime import ClipContext
 from pipeline.optim.skinning import HandSkinning
 from pipeline.quality.metrics import contact_indicator
-from pipeline.quality.surface import SurfaceSample
+from pipeline.quality.surface import SurfaceSample, quality_surface
 from schemas.optim import CorrectParams
+
+
+def palm_side(layer, vertex_ids: np.ndarray) -> np.ndarray:
+    """(K,) bool: the vertices (ids (K,)) whose normal on the rest template points down (-y)."""
+    mesh = trimesh.Trimesh(layer.v_template.detach().cpu().numpy(), np.asarray(layer.faces, dtype=np.int64),
+                           process=False)
+    return np.asarray(mesh.vertex_normals)[np.asarray(vertex_ids), 1] < 0.0
+
+
+def hand_surface(layer) -> SurfaceSample:
+    """Every vertex of both hands (the sample the hand step optimises over)."""
+    full = quality_surface(layer)
+    return full.subset(full.hands)
 
 
 def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: torch.Tensor, transl: torch.Tensor,
                     object_rotation: torch.Tensor, object_translation: torch.Tensor, surface: SurfaceSample,
-                    limits: HandLimits, params: CorrectParams) -> tuple[torch.Tensor, LoopResult]:
+                    limits: HandLimits | None, params: CorrectParams) -> tuple[torch.Tensor, LoopResult]:
     """New hand poses (T,30,3) axis-angle (left 15 then right 15) for hand_pose (T,30,3), the
     body fixed at body_rotations (T,J,3,3) local and transl (T,3), the object at R (T,3,3),
-    t (T,3); ``surface``: the hand vertices."""
+    t (T,3); ``surface``: every hand vertex (`hand_surface`); ``limits``: the range-of-motion
+    prior (None: no prior term)."""
     p = params
     device, dtype = transl.device, transl.dtype
     skinner = SubsetSkinner(ctx.layer, surface.ids).to(device)
@@ -46,10 +73,13 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
         indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
         active = torch.nonzero((closest <= p.contact_release_m).any(dim=1)).reshape(-1)
         side_weights = torch.stack([left, right]).to(dtype)  # (2,K)
-        cells = torch.as_tensor(surface.weights, dtype=dtype, device=device)
-        vertex_indicator = (indicator[active] @ side_weights) * cells  # (A,K): c_i of the vertex's hand
-    lower = torch.as_tensor(limits.lower, dtype=dtype, device=device).reshape(30, 3)
-    upper = torch.as_tensor(limits.upper, dtype=dtype, device=device).reshape(30, 3)
+        cells = torch.as_tensor(surface.weights, dtype=dtype, device=device)  # 1 on a full hand
+        palm = torch.as_tensor(palm_side(ctx.layer, surface.ids), dtype=dtype, device=device)
+        vertex_indicator = (indicator[active] @ side_weights) * cells * palm  # (A,K): c_i of the vertex's hand
+        hold = (1.0 - indicator).repeat_interleave(15, dim=1)[..., None]  # (T,30,1): 1 - c_i per joint
+    if limits is not None:
+        lower = torch.as_tensor(limits.lower, dtype=dtype, device=device).reshape(30, 3)
+        upper = torch.as_tensor(limits.upper, dtype=dtype, device=device).reshape(30, 3)
     pose = torch.nn.Parameter(hand_pose.detach().clone())
     if active.numel() == 0:
         return pose.detach(), LoopResult(0.0, 0.0, 0, {})
@@ -64,8 +94,10 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
             "contact": p.hand_contact_weight * scale * (vertex_indicator * sd.abs()).sum(-1).mean(),
             "penetration": p.hand_penetration_weight * scale * losses.penetration(sd, cells),
             "smooth": p.hand_smooth_weight * losses.smoothness(pose),
-            "prior": p.hand_prior_weight * losses.range_of_motion(pose, lower, upper),
+            "hold": p.hand_hold_weight * (hold * (pose - hand_pose).pow(2)).reshape(pose.shape[0], -1).sum(-1).mean(),
         }
+        if limits is not None:
+            terms["prior"] = p.hand_prior_weight * losses.range_of_motion(pose, lower, upper)
         return sum(terms.values()), terms
 
     result = minimise([pose], objective, p.hand_iterations, p.hand_lr, p.divergence_factor, anneal=p.lr_anneal,

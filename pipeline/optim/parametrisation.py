@@ -4,9 +4,17 @@ Rotations are optimised in the continuous 6D form (first two rows of the matrix,
 Gram-Schmidt back to a rotation), translations in metres. The body's first 22 joints
 (global orient + 21 body joints, shared by SMPL-H and SMPL-X) are free; the joints after
 them (SMPL-X jaw and eyes, the hands) keep their rotations unless the hand step frees them.
+
+The object's change is a smooth curve, not a free value per frame: the offsets from the
+input are a uniform cubic B-spline over the frames (control points ``knot_frames`` apart).
+Free per frame, the object chased the noisy hands frame by frame and gained jitter; a
+spline can only move it by offsets that vary over a few knots, so the captured track keeps
+its own high-frequency content, nothing is added to it.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 
@@ -60,13 +68,44 @@ class BodyPose(torch.nn.Module):
                     "body/body_pose": aa[:, 1:BODY_JOINTS]}
 
 
-class ObjectPose(torch.nn.Module):
-    """rot6d (T,6) and translation (T,3) of the object, free."""
+def cubic_bspline_basis(n_frames: int, knot_frames: int) -> torch.Tensor:
+    """(T,C) weights of C uniform cubic B-spline control points at T frames, knots
+    ``knot_frames`` apart from frame 0; each row sums to 1 (a constant offset is one value
+    on every control point). ``knot_frames`` 1 still smooths (use it for tests)."""
+    if n_frames < 1 or knot_frames < 1:
+        raise ValueError(f"cubic_bspline_basis: n_frames {n_frames} and knot_frames {knot_frames} must be >= 1")
+    u = torch.arange(n_frames, dtype=torch.float64) / knot_frames
+    segment = torch.clamp(u.floor(), max=max(math.ceil((n_frames - 1) / knot_frames) - 1, 0)).long()
+    t = u - segment
+    weights = torch.stack([(1 - t) ** 3, 3 * t**3 - 6 * t**2 + 4, -3 * t**3 + 3 * t**2 + 3 * t + 1, t**3], dim=1) / 6
+    n_control = int(segment.max()) + 4
+    basis = torch.zeros(n_frames, n_control, dtype=torch.float64)
+    rows = torch.arange(n_frames)[:, None]
+    basis[rows, segment[:, None] + torch.arange(4)] = weights
+    return basis.float()
 
-    def __init__(self, rotation: torch.Tensor, translation: torch.Tensor):
+
+class ObjectPose(torch.nn.Module):
+    """rot6d (T,6) and translation (T,3) of the object: the input plus offsets that are a
+    cubic B-spline with control points ``knot_frames`` apart (the free variables)."""
+
+    def __init__(self, rotation: torch.Tensor, translation: torch.Tensor, knot_frames: int = 10):
         super().__init__()
-        self.rot6d = torch.nn.Parameter(matrix_to_rotation_6d(rotation).detach().clone())
-        self.translation = torch.nn.Parameter(translation.detach().clone())
+        anchor = matrix_to_rotation_6d(rotation).detach().clone()
+        self.register_buffer("anchor", anchor)
+        self.register_buffer("anchor_translation", translation.detach().clone())
+        basis = cubic_bspline_basis(anchor.shape[0], knot_frames).to(anchor)
+        self.register_buffer("basis", basis)
+        self.delta = torch.nn.Parameter(anchor.new_zeros(basis.shape[1], 6))
+        self.delta_translation = torch.nn.Parameter(anchor.new_zeros(basis.shape[1], 3))
+
+    @property
+    def rot6d(self) -> torch.Tensor:
+        return self.anchor + self.basis @ self.delta
+
+    @property
+    def translation(self) -> torch.Tensor:
+        return self.anchor_translation + self.basis @ self.delta_translation
 
     def rotation(self) -> torch.Tensor:
         return rotation_6d_to_matrix(self.rot6d)

@@ -1,7 +1,9 @@
-"""Session fixtures: the SYNTHETIC contact-exact scenes of tests/optim/scenes.py (60 frames)."""
+"""Session fixtures: the SYNTHETIC contact-exact scenes of tests/optim/scenes.py (60 frames),
+and range-of-motion limits estimated the way the hand-limits stage does, from GRAB."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -17,6 +19,19 @@ def _two_threads():
     torch.set_num_threads(min(2, before))
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="session")
+def grab_hand_limits(body_models_root):
+    """Limits from the clean hands of the SYNTHETIC GRAB fixture clips (30 fps), as the
+    hand-limits stage estimates them from data/align/grab (its defaults)."""
+    from pipeline.optim.hand_limits import estimate_hand_limits
+    from pipeline.synth.motions import fixture_clips
+
+    clips = [spec.sample(30.0, body_models_root) for spec in fixture_clips("grab")]
+    return estimate_hand_limits(np.concatenate([c.left_hand_pose for c in clips]),
+                                np.concatenate([c.right_hand_pose for c in clips]),
+                                source="SYNTHETIC: clean hands of the GRAB fixture clips")
 
 
 @pytest.fixture(scope="session")

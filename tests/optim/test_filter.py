@@ -16,7 +16,7 @@ def test_a_good_augmentation_passes():
 
 
 @pytest.mark.parametrize("change, reason", [
-    ({"offset_m": 0.4}, "unreasonable displacement: offset_m=0.4000 > 0.25"),
+    ({"offset_m": 0.13}, "unreasonable displacement: offset_m=0.1300 > 0.12"),
     ({"object_min_height_m": -0.05}, "unreasonable displacement: object_min_height_m=-0.0500"),
     ({"penetration_m": 0.05}, "significant human-object penetration: penetration_m=0.0500 > 0.03"),
     ({"penetration_m": 0.02}, "significant human-object penetration: penetration_m=0.0200 exceeds the parent's"),

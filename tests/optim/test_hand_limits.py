@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -8,19 +10,18 @@ from pipeline.optim.hand_limits import (
     hand_limits_from_stages,
     load_hand_limits,
     save_hand_limits,
-    synthetic_hand_limits,
 )
 from pipeline.store.stage import StageWriter
 from tests.store.factories import make_sequences
 
 
-def test_packaged_limits_are_valid_and_labelled_synthetic():
-    limits = load_hand_limits()
-    assert limits.source.startswith("SYNTHETIC") and limits.n_frames > 1000
+def test_limits_of_the_synthetic_grab_fixture_are_valid(grab_hand_limits):
+    limits = grab_hand_limits
+    assert limits.n_frames > 500
     assert (limits.upper - limits.lower).min() >= 0.2 - 1e-6  # at least the two margins
-    # the fingers flex (the curl axis has the widest range) and do not flex backwards as far
-    widest = (limits.upper - limits.lower)[:, :12].argmax(axis=-1)
-    assert (widest == widest[0, 0]).all()
+    # the four fingers of a hand flex about one axis (its widest range)
+    widest = (limits.upper - limits.lower)[:, :12].argmax(axis=-1)  # (2,12)
+    assert (widest == widest[:, :1]).all()
 
 
 def test_estimate_is_percentiles_plus_margin_and_round_trips(tmp_path):
@@ -43,22 +44,25 @@ def test_bad_files_are_named(tmp_path):
         load_hand_limits(path)
 
 
-def test_re_estimate_from_stage_outputs(tmp_path):
+@pytest.mark.parametrize("synthetic", [True, False])
+def test_re_estimate_from_stage_outputs(tmp_path, synthetic):
     out = tmp_path / "align" / "grab"
     sequences = make_sequences(3, seed=1)
-    with StageWriter(out, "align", "grab", synthetic=True) as writer:
+    with StageWriter(out, "align", "grab", synthetic=synthetic) as writer:
         for row, frames, statics in sequences:
             writer.add_sequence(row, frames, statics)
     limits = hand_limits_from_stages([out], margin=0.0, percentile=0.0)
     left = np.concatenate([f["body/left_hand_pose"] for _, f, _ in sequences])
     assert np.allclose(limits.lower[0], left.min(axis=0), atol=1e-6)
     assert limits.n_frames == left.shape[0] and str(out) in limits.source
+    assert limits.source.startswith("SYNTHETIC") == synthetic  # the file says what it came from
 
 
-@pytest.mark.slow
-def test_packaged_file_is_what_its_procedure_gives(body_models_root):
-    """Re-runs the documented procedure on the synthetic fixtures (samples ~20 clips)."""
-    packaged = load_hand_limits()
-    again = synthetic_hand_limits(body_models_root)
-    assert again.n_frames == packaged.n_frames
-    assert np.allclose(again.lower, packaged.lower, atol=1e-4) and np.allclose(again.upper, packaged.upper, atol=1e-4)
+def test_the_product_ships_no_limits_and_never_imports_the_fixture_generator():
+    """The prior once came from a packaged file made by pipeline.synth (the fixture generator)."""
+    import pipeline.optim.hand_limits as module
+
+    root = Path(module.__file__).parent
+    assert not list(root.rglob("*.json"))
+    for path in root.glob("*.py"):
+        assert "pipeline.synth" not in path.read_text(), path
