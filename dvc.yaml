@@ -280,12 +280,58 @@ stages:
         - metrics/markers/${key}.json:
             cache: false
 
+  hand-limits:
+    cmd: interact hand-limits
+    deps:
+      - data/align/grab           # one per hand_limits.sources (tests/stages/test_correct_stages.py checks)
+      - pipeline/__init__.py
+      - pipeline/body/__init__.py
+      - pipeline/body/kinematics.py
+      - pipeline/body/marker_sets
+      - pipeline/body/models.py
+      - pipeline/body/skinning.py
+      - pipeline/exec/__init__.py
+      - pipeline/exec/executors.py
+      - pipeline/geometry/__init__.py
+      - pipeline/geometry/frames.py
+      - pipeline/geometry/nearest.py
+      - pipeline/geometry/rotations.py
+      - pipeline/geometry/sdf.py
+      - pipeline/io
+      - pipeline/optim
+      - pipeline/quality/__init__.py
+      - pipeline/quality/clip.py
+      - pipeline/quality/distances.py
+      - pipeline/quality/metrics.py
+      - pipeline/quality/posed.py
+      - pipeline/quality/self_contact.py
+      - pipeline/quality/surface.py
+      - pipeline/store
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
+      - stages/hand_limits.py
+    params:
+      - hand_limits
+    outs:
+      - ${hand_limits.out}
+
   correct:
     foreach: ${sources}
     do:
       cmd: interact correct --source ${key}
       deps:
         - data/markers/${key}
+        - ${correct.hand_limits}     # the hand-limits stage's file
         - ${body_models.root}
         - pipeline/__init__.py
         - pipeline/body/__init__.py
@@ -305,15 +351,6 @@ stages:
         - pipeline/optim
         - pipeline/quality
         - pipeline/store
-        - pipeline/synth/__init__.py
-        - pipeline/synth/clip.py
-        - pipeline/synth/motion_grips.py
-        - pipeline/synth/motion_kinds.py
-        - pipeline/synth/motion_plan.py
-        - pipeline/synth/motion_rig.py
-        - pipeline/synth/motion_tracks.py
-        - pipeline/synth/motions.py
-        - pipeline/synth/objects.py
         - schemas/__init__.py
         - schemas/agree.py
         - schemas/annotate.py
@@ -376,15 +413,6 @@ stages:
         - pipeline/quality/self_contact.py
         - pipeline/quality/surface.py
         - pipeline/store
-        - pipeline/synth/__init__.py
-        - pipeline/synth/clip.py
-        - pipeline/synth/motion_grips.py
-        - pipeline/synth/motion_kinds.py
-        - pipeline/synth/motion_plan.py
-        - pipeline/synth/motion_rig.py
-        - pipeline/synth/motion_tracks.py
-        - pipeline/synth/motions.py
-        - pipeline/synth/objects.py
         - schemas/__init__.py
         - schemas/agree.py
         - schemas/annotate.py
@@ -441,15 +469,6 @@ stages:
         - pipeline/optim
         - pipeline/quality
         - pipeline/store
-        - pipeline/synth/__init__.py
-        - pipeline/synth/clip.py
-        - pipeline/synth/motion_grips.py
-        - pipeline/synth/motion_kinds.py
-        - pipeline/synth/motion_plan.py
-        - pipeline/synth/motion_rig.py
-        - pipeline/synth/motion_tracks.py
-        - pipeline/synth/motions.py
-        - pipeline/synth/objects.py
         - schemas/__init__.py
         - schemas/agree.py
         - schemas/annotate.py
@@ -467,6 +486,8 @@ stages:
         - stages/optim_common.py
       params:
         - filter
+        - augment.horizontal_range_m   # the filter checks its displacement bound is reachable
+        - augment.vertical_range_m
         - synthetic
         - on_error
         - executor

@@ -65,14 +65,19 @@ markers:
 # full description of every knob). [paper] / [ref]: the published values; [ours]: chosen on
 # the synthetic fixtures. device: cuda runs on the GPU when torch sees one, else on the CPU
 # (the stage says so). threads: torch threads per worker (1 with the 2-worker process pool).
+hand_limits:                        # the hand step's range-of-motion prior, from sources with captured hands
+  sources: [grab]                  # [paper] GRAB's aligned hand poses (in dvc.yaml: deps data/align/<each>)
+  percentile: 0.5                  # [ours] per component the p / 100 - p percentiles ...
+  margin: 0.1                      # [ours] ... widened by this (rad)
+  out: data/hand_limits/hand_limits.json
+
 correct:
   device: cpu
   threads: 1
   contact_touch_m: 0.02            # [paper] contact indicator c_i = 1 at or below this distance
   contact_release_m: 0.10          # [paper] ... c_i = 0 beyond this, linear between
   surface_vertices: 1000           # [ours] body-surface samples off the hands
-  body_hand_vertices: 400          # [ours] samples per hand in the full-body step (null: all)
-  hand_vertices: 400               # [ours] samples per hand in the hand step (null: all)
+  body_hand_vertices: 400          # [ours] samples per hand in the full-body step (null: all; the hand step uses all)
   lr_anneal: true                  # [ours] cosine-anneal every learning rate to 0
   adam_eps: 0.001                  # [ours]
   body_iterations: 100             # [ref] full-body step: Adam iterations
@@ -80,6 +85,7 @@ correct:
   body_ramp_iterations: 50         # [ref] ... penetration/contact weights ramp up over these
   body_penetration_weight: 1.0     # [ours] lambda_pene
   body_contact_weight: 1.0         # [ours] contact promotion over the body
+  contact_keep_weight: 2.0         # [ours] vertices touching at the input stay within touch
   contact_tolerance_m: 0.002       # [ours] penetration/gaps up to this are left alone
   hand_region_weight: 4.0          # [ref] penetration/contact multiplier on the hands
   ground_weight: 0.2               # [ref] vertices and object points below y = 0
@@ -89,14 +95,20 @@ correct:
   smooth_acceleration_weight: 100.0  # [ours] lambda_smooth, squared acceleration
   reconstruction_norm: squared     # [ours] squared | l2 (the paper's plain norm; adds jitter under Adam)
   human_reconstruction_weight: 100.0   # [ours] lambda_rec, human
-  object_reconstruction_weight: 10.0   # [ours] lambda_rec, object (lower: the object moves first)
+  object_reconstruction_weight: 100.0  # [ours] lambda_rec, object (as the human's: both mend a penetration)
+  object_free: false               # [ours] the full-body step keeps the object's track (true: a smooth change)
+  object_knot_frames: 10           # [ours] the object's change is a cubic B-spline, control points this far apart
+  object_smooth_velocity_weight: 0.0       # [ours] lambda_smooth of the object (0: the spline adds no chatter)
+  object_smooth_acceleration_weight: 0.0   # [ours] ... squared acceleration
+  contact_moves_object: false      # [ours] contact closes gaps by moving the body only
   hand_iterations: 300             # [ref] hand step: Adam iterations (reference: 400-1000)
   hand_lr: 0.005                   # [ref] ... learning rate (axis-angle)
   hand_contact_weight: 0.01        # [ours] E_cont = sum_i c_i sum_j d_j[i]
   hand_penetration_weight: 2.0     # [ref] E_pene at the hand vertices
   hand_smooth_weight: 10.0         # [ours] hand pose velocity + acceleration
+  hand_hold_weight: 10.0           # [ref] (1 - c_i) ||h - h*||^2: hands out of contact stay
   hand_prior_weight: 100.0         # [ours] range-of-motion violations
-  hand_limits: null                # limits file (JSON); null: the packaged one
+  hand_limits: data/hand_limits/hand_limits.json  # range-of-motion limits (the hand-limits stage writes them)
   divergence_factor: 10.0          # diverged: loss not finite or above this x its start ...
   divergence_floor: 1.0            # ... or above this x the factor (clean inputs start near 0)
 
@@ -128,7 +140,7 @@ augment:
 
 filter:
   captured: false                  # also judge captured (corrected) clips
-  max_displacement_m: 0.25         # [ours] unreasonable displacement: object offset ...
+  max_displacement_m: 0.12         # [ours] unreasonable displacement: object offset (augment reaches 0.15) ...
   max_object_ground_penetration_m: 0.02  # [ours] ... or the object this far below the ground
   max_penetration_m: 0.03          # [ours] significant human-object penetration ...
   max_penetration_increase_m: 0.01 # [ours] ... or this much above the parent's

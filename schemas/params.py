@@ -15,7 +15,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator, model_v
 
 from schemas.agree import SettingsConflict, at_most
 from schemas.annotate import AnnotateParams
-from schemas.optim import AugmentParams, CorrectParams, FilterParams
+from schemas.optim import AugmentParams, CorrectParams, FilterParams, HandLimitsParams
 from schemas.section import _Section
 from schemas.split import SplitParams
 
@@ -165,6 +165,7 @@ class Params(_Section):
     resample: ResampleParams = ResampleParams()
     align: AlignParams = AlignParams()
     markers: MarkerParams = MarkerParams()
+    hand_limits: HandLimitsParams = HandLimitsParams()
     correct: CorrectParams = CorrectParams()
     augment: AugmentParams = AugmentParams()
     filter: FilterParams = FilterParams()

@@ -24,8 +24,11 @@ from stages.common import (
 from stages.markers import clip_derived
 from stages.optim_common import figure_columns, load_clip, run_clip_stage
 
-# columns that describe the captured clip's correction, not its augmentations
+# columns that describe the captured clip's correction, not its augmentations; but an
+# augmented clip keeps its parent's correct_status (made from a corrected, untouched or
+# diverged - so uncorrected - capture), which the release carries
 CAPTURED_ONLY = ("before_", "after_", "correct_")
+INHERITED = ("correct_status",)
 
 
 def variant_seed(seed: int, seq_id: str, k: int) -> int:
@@ -45,7 +48,7 @@ def augment_worker(task: SequenceTask) -> SequenceResult:
     if row.get("origin", "mocap") != "mocap":
         return result  # only captured clips are augmented
     params = AugmentParams.model_validate(cfg["augment"])
-    inherited = {k: v for k, v in row.items() if not k.startswith(CAPTURED_ONLY)}
+    inherited = {k: v for k, v in row.items() if not k.startswith(CAPTURED_ONLY) or k in INHERITED}
     for k in range(params.n_variants):
         poses, report = augment_clip(pose_frames(frames), betas, layer, assets, params,
                                      seed=variant_seed(cfg["seed"], task.seq_id, k))

@@ -20,6 +20,7 @@ from stages.common import PARAMS_OPTION, fail, params_or_exit
 from stages.correct import correct
 from stages.dag_cmd import app as dag_app
 from stages.filter import filter_stage
+from stages.hand_limits import hand_limits
 from stages.ingest import ingest
 from stages.inspect_cmd import inspect
 from stages.markers import app as markers_app
@@ -88,6 +89,7 @@ app.command("ingest", rich_help_panel="Data stages")(ingest)
 app.command("resample", rich_help_panel="Data stages")(resample)
 app.command("align", rich_help_panel="Data stages")(align)
 app.add_typer(markers_app, name="markers", rich_help_panel="Data stages")
+app.command("hand-limits", rich_help_panel="Data stages")(hand_limits)
 app.command("correct", rich_help_panel="Data stages")(correct)
 app.command("augment", rich_help_panel="Data stages")(augment)
 app.command("filter", rich_help_panel="Data stages")(filter_stage)

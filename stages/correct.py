@@ -15,6 +15,7 @@ from pipeline.quality.summary import dataset_figures
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
+    fail,
     params_or_exit,
     print_counts,
     stage_dir,
@@ -47,7 +48,8 @@ def correct(
     metrics: Path | None = typer.Option(None, help="Metrics file (default: metrics/correct/<source>.json)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
-    """Correct penetration, contact and jitter of every clip (params: correct).
+    """Correct penetration, contact and jitter of every clip (params: correct; the hand
+    step's range-of-motion prior from correct.hand_limits, the hand-limits stage's file).
 
     Rows gain quality figures before and after (before_*, after_*:
     penetration_m, contact_ratio, hand_object_gap_m, jitter_joints,
@@ -56,6 +58,10 @@ def correct(
     step and figure). Markers, joints and features are recomputed.
     """
     params = params_or_exit(params_path)
+    limits = params.correct.hand_limits
+    if limits is None or not Path(limits).is_file():
+        fail(f"correct.hand_limits: {'null' if limits is None else f'{limits} does not exist'}; the hand step "
+             "needs the range-of-motion limits file (run `interact hand-limits`, or `dvc repro hand-limits`)")
     out = out_dir or stage_dir(params, "correct", source)
     writer, index = run_clip_stage(params, "correct", source, in_dir or stage_dir(params, "markers", source), out,
                                    correct_worker, {"correct": params.correct.model_dump(mode="json")}, force)

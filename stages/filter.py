@@ -16,6 +16,7 @@ from pipeline.exec.stage_loop import (
     run_sequence_stage,
 )
 from pipeline.optim import FilterParams, filter_clip
+from pipeline.optim.augment import max_offset
 from pipeline.quality.summary import dataset_figures
 from pipeline.store import StageReader, StageRefused
 from stages.common import (
@@ -68,15 +69,29 @@ def dropped_with_parents(reader: StageReader, params: FilterParams) -> dict[str,
 
 def quality_table(source_rows: list[dict], kept_rows: list[dict]) -> dict:
     """Table 2 of one source: raw (the markers output), corrected (every captured clip after
-    correction) and augmented (the augmented clips the filter kept)."""
+    correction), augmented (the augmented clips the filter kept) and augmented_parents (the
+    corrected clips those were made from, one entry per augmented clip: the like-for-like
+    reference of the augmented row). All four are taken on the same vertices
+    (`pipeline.quality.surface.quality_surface`)."""
     captured = [r for r in source_rows if r.get("origin") != "augmented"]
     augmented = [r for r in kept_rows if r.get("origin") == "augmented"]
+    frames = [r["n_frames"] for r in augmented]
     return {
         "raw": dataset_figures([prefixed(r, "before_") for r in captured], [r["n_frames"] for r in captured]),
         "corrected": dataset_figures([prefixed(r, "after_") for r in captured], [r["n_frames"] for r in captured]),
-        "augmented": dataset_figures([prefixed(r, "augment_") for r in augmented],
-                                     [r["n_frames"] for r in augmented]),
+        "augmented": dataset_figures([prefixed(r, "augment_") for r in augmented], frames),
+        "augmented_parents": dataset_figures([prefixed(r, "augment_parent_") for r in augmented], frames),
     }
+
+
+def check_displacement_bound(params) -> None:
+    """Stop when filter.max_displacement_m can never fire: at or above the largest offset
+    augment's sampler draws (a rule that can never fire filters nothing)."""
+    reach = max_offset(params.augment)
+    if params.filter.max_displacement_m >= reach:
+        fail(f"filter.max_displacement_m = {params.filter.max_displacement_m:g} can never fire: augment draws "
+             f"offsets of at most {reach:.4f} m (augment.horizontal_range_m = {params.augment.horizontal_range_m:g}, "
+             f"augment.vertical_range_m = {params.augment.vertical_range_m:g}); set it below that", 2)
 
 
 def filter_stage(
@@ -93,9 +108,12 @@ def filter_stage(
     Dropped clips go to rejects.parquet; filter.captured also judges captured
     clips. Writes the Table-2 analogue of the source (metrics/quality): the
     penetration, contact ratio, hand-object gap, jitter and foot sliding of
-    the raw, corrected and augmented clips; `dvc metrics show` prints it.
+    the raw, corrected and augmented clips (and of the augmented clips'
+    parents); `dvc metrics show` prints it. Stops (exit 2) when
+    filter.max_displacement_m is beyond what augment's offsets reach.
     """
     params = params_or_exit(params_path)
+    check_displacement_bound(params)
     src = in_dir or stage_dir(params, "augment", source)
     try:
         source_reader = StageReader(src, source=source)

@@ -46,8 +46,11 @@ def _run(*args, cwd):
 
 
 def _params(folder, **sections):
-    """params.yaml of the temporary project: one SYNTHETIC source, artifacts on, ``sections`` updated."""
-    path = write_params(folder, **{"synth.artifacts": True, "executor.kind": "serial"},
+    """params.yaml of the temporary project: one SYNTHETIC source, artifacts on, ``sections``
+    updated; the hand limits in the project's data folder."""
+    limits = str(folder / "data" / "hand_limits" / "hand_limits.json")
+    path = write_params(folder, **{"synth.artifacts": True, "executor.kind": "serial", "hand_limits.out": limits,
+                                   "correct.hand_limits": limits},
                         sources={SOURCE: {"root": str(folder / "sources" / SOURCE)}})
     return _variant(path, path.name, **sections)
 
@@ -69,7 +72,7 @@ def build(tmp_path_factory):
     params = _params(folder, **FAST)
     for step in [("synth-bodies",), ("synth-sources",), ("ingest", "--source", SOURCE),
                  ("resample", "--source", SOURCE), ("align", "--source", SOURCE), ("markers", "--source", SOURCE),
-                 ("correct", "--source", SOURCE), ("augment", "--source", SOURCE), ("filter", "--source", SOURCE)]:
+                 ("hand-limits",), ("correct", "--source", SOURCE), ("augment", "--source", SOURCE), ("filter", "--source", SOURCE)]:
         _run(*step, "-p", str(params), cwd=folder)
     # planted: offsets far beyond what the arms reach, few iterations
     planted = _variant(params, "planted.yaml", augment={"iterations": 1, "n_variants": 1, "horizontal_range_m": 2.0,
@@ -154,6 +157,7 @@ def test_augmented_clips_inherit_from_their_parent_and_keep_its_contacts(build):
         for key in ("text", "sequence", "clip_start", "subject", "object", "n_frames", "body_model"):
             assert child[key] == parent[key], key
         assert child["before_penetration_m"] is None  # the parent's correction figures are not inherited
+        assert child["correct_status"] == parent["correct_status"]  # ... but how it was corrected is
     offsets = {r["seq_id"]: r["augment_offset_m"] for r in children}
     assert len(set(offsets.values())) == len(offsets)  # seeded per (seed, seq_id, k): all differ
     aligned = [r for r in children if r["augment_status"] == "augmented"]
@@ -199,6 +203,8 @@ def test_metrics_files_hold_the_table(build):
     assert table["raw"]["clips"] == table["corrected"]["clips"] == n_captured
     kept = _stage(build, "filter")
     assert table["augmented"]["clips"] == sum(kept.row(s)["origin"] == "augmented" for s in kept.seq_ids)
+    assert table["augmented_parents"]["clips"] == table["augmented"]["clips"]
+    assert "jitter_object_rotation" in table["raw"]
     assert all(math.isfinite(table[g][k]) for g in ("raw", "corrected") for k in TABLE)
     for stage in ("correct", "augment", "filter"):
         doc = json.loads((build / "metrics" / stage / f"{SOURCE}.json").read_text())
@@ -244,3 +250,43 @@ def test_a_dropped_capture_takes_its_augmented_clips_with_it(build, tmp_path):
         if parent in dropped:
             assert sid in rejects and rejects[sid].startswith(f"parent {parent} rejected: "), rejects.get(sid)
     assert len(out.seq_ids) + len(rejects) == len(augment.seq_ids)
+
+
+def test_hand_limits_come_from_the_aligned_grab_clips(build):
+    """The hand step's prior is estimated by the hand-limits stage, not shipped with the code."""
+    from pipeline.optim.hand_limits import hand_limits_from_stages, load_hand_limits
+
+    params = yaml.safe_load((build / "params.yaml").read_text())
+    limits = load_hand_limits(params["correct"]["hand_limits"])
+    again = hand_limits_from_stages([build / "data" / "align" / SOURCE])
+    assert limits.source.startswith("SYNTHETIC") and str(build / "data" / "align" / SOURCE) in limits.source
+    assert np.allclose(limits.lower, again.lower, atol=1e-5) and limits.n_frames == again.n_frames
+    rows = _stage(build, "correct").index.to_pylist()
+    assert all(r["correct_hand_prior"] == limits.source for r in rows if r["correct_status"] == "corrected")
+    res = interact("hand-limits", "--out", str(build / "nope.json"), "-p",
+                   str(_variant(build / "params.yaml", "no-grab.yaml", hand_limits={"sources": ["imhd"]})), cwd=build)
+    assert res.returncode == 1 and "hand_limits.sources names ['imhd']" in res.stderr
+    res = interact("correct", "--source", SOURCE, "--out", str(build / "no-limits"), "-p",
+                   str(_variant(build / "params.yaml", "no-limits.yaml",
+                                correct={"hand_limits": str(build / "nope.json")})), cwd=build)
+    assert res.returncode == 1 and "nope.json does not exist" in res.stderr
+
+
+def test_the_dag_runs_hand_limits_from_every_listed_source_before_correct():
+    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    params = yaml.safe_load((REPO / "params.yaml").read_text())
+    block = stages["hand-limits"]
+    aligned = sorted(d for d in block["deps"] if d.startswith("data/align/"))
+    assert aligned == sorted(f"data/align/{s}" for s in params["hand_limits"]["sources"])
+    assert block["outs"] == ["${hand_limits.out}"] and params["hand_limits"]["out"] == params["correct"]["hand_limits"]
+    assert "${correct.hand_limits}" in stages["correct"]["do"]["deps"]
+    assert "hand_limits" in block["params"]
+
+
+def test_the_filter_refuses_a_displacement_bound_it_can_never_reach(build, tmp_path):
+    """filter.max_displacement_m once sat above every offset augment could draw (0.25 m
+    against at most 0.15 m): the rule could never fire."""
+    dead = _variant(build / "params.yaml", "dead.yaml", filter={"max_displacement_m": 0.25})
+    res = interact("filter", "--source", SOURCE, "--out", str(tmp_path / "out"), "--metrics", str(tmp_path / "m.json"),
+                   "--quality", str(tmp_path / "q.json"), "-p", str(dead), cwd=build)
+    assert res.returncode == 2 and "can never fire" in res.stderr and "0.1500" in res.stderr
