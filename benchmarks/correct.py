@@ -6,7 +6,8 @@ artifacts injected (jitter, flat hands, the box sunk into the hands), default it
 on ``--threads`` CPU threads. Next to it, in the same run, a naive loop that poses the
 body with smplx's full forward pass (all 10,475 vertices) in every iteration and takes the
 same losses over the full mesh: it is timed for a few iterations per step and
-extrapolated to the default iterations (the output says so). Peak memory is the process's
+extrapolated to the default iterations (the output says so). The hand step's penetration
+and contact terms take every hand vertex, in the fast runs as in the naive one. Peak memory is the process's
 maximum resident set after the fast runs (before the naive loop). Goals: <= 30 s per clip
 correction, <= 20 s augmentation, >= 5x the naive loop, peak <= 4 GB.
 """
@@ -32,6 +33,8 @@ from pipeline.geometry.bps import bps_basis
 from pipeline.geometry.rotations import matrix_to_axis_angle
 from pipeline.objects.assets import AssetConfig, compute_assets
 from pipeline.optim import AugmentParams, CorrectParams, augment_clip, correct_clip
+from pipeline.optim.hand_limits import estimate_hand_limits
+from pipeline.optim.hands import hand_surface
 from pipeline.quality.surface import hand_joint_ids
 from pipeline.synth.artifacts import ARTIFACT_PROFILES, inject_artifacts
 from pipeline.synth.bodies import write_body_models
@@ -60,6 +63,15 @@ def synthetic_clip(root: Path):
     assets = compute_assets(np.asarray(mesh.vertices), np.asarray(mesh.faces), bps_basis(64, seed=0).double().numpy(),
                             AssetConfig(bps_dense_points=2000), spec.object)
     return frames, np.asarray(clip.betas, dtype=np.float32), layer, assets
+
+
+def grab_hand_limits(root: Path):
+    """The hand step's prior as the hand-limits stage estimates it, from the clean hands of
+    the SYNTHETIC GRAB fixture clips."""
+    clips = [spec.sample(30.0, root) for spec in fixture_clips("grab")]
+    return estimate_hand_limits(np.concatenate([c.left_hand_pose for c in clips]),
+                                np.concatenate([c.right_hand_pose for c in clips]),
+                                source="SYNTHETIC: GRAB fixture clips")
 
 
 # ------------------------------------------------------------------ the naive baseline
@@ -150,10 +162,11 @@ def main() -> None:
     root = Path(tempfile.mkdtemp(prefix="interact-bench-bodies-"))
     write_body_models(root)
     frames, betas, layer, assets = synthetic_clip(root)
+    limits = grab_hand_limits(root)
     correct, augment = CorrectParams(), AugmentParams()
-    full_mesh = dict(surface_vertices=20000, body_hand_vertices=None, hand_vertices=None)
+    full_mesh = dict(surface_vertices=20000, body_hand_vertices=None)
 
-    fast_correct = min((_timed(lambda: correct_clip(frames, betas, layer, assets, correct))
+    fast_correct = min((_timed(lambda: correct_clip(frames, betas, layer, assets, correct, limits))
                         for _ in range(args.repeats)), key=lambda x: x[0])
     fast_augment = min((_timed(lambda: augment_clip(frames, betas, layer, assets, augment, seed=0))
                         for _ in range(args.repeats)), key=lambda x: x[0])
@@ -165,7 +178,7 @@ def main() -> None:
 
     def naive_correct(body, hand):
         params = CorrectParams(body_iterations=body, hand_iterations=hand, **full_mesh)
-        return _timed(lambda: correct_clip(frames, betas, layer, assets, params))
+        return _timed(lambda: correct_clip(frames, betas, layer, assets, params, limits))
 
     with naive_body_model():
         b1, bk = naive_correct(1, 0)[1], naive_correct(1 + k, 0)[1]
@@ -186,7 +199,8 @@ def main() -> None:
     per_clip = fast_correct[0] + fast_augment[0]
     print(f"SYNTHETIC SMPL-X model, {N_FRAMES}-frame SYNTHETIC carry clip with artifacts, {args.threads} CPU threads, "
           f"torch {torch.__version__}")
-    print(f"correction (full body {correct.body_iterations} it + hands {correct.hand_iterations} it) "
+    print(f"correction (full body {correct.body_iterations} it + hands {correct.hand_iterations} it on every hand "
+          f"vertex, {hand_surface(layer).ids.size} of them) "
           f"{fast_correct[0]:7.1f} s/clip  (goal <= 30)  [full body {c_report['body_seconds']:.1f} s, hands "
           f"{c_report['hand_seconds']:.1f} s]")
     print(f"augmentation ({augment.iterations} it)                         {fast_augment[0]:7.1f} s/clip  (goal <= 20)"
@@ -202,7 +216,8 @@ def main() -> None:
     print(f"peak memory (max RSS of the fast runs) {peak_mb:7.0f} MB  (goal <= 4096)")
     print(f"figures: penetration {c_report['before_penetration_m']:.4f} -> {c_report['after_penetration_m']:.4f} m, "
           f"contact ratio {c_report['before_contact_ratio']:.4f} -> {c_report['after_contact_ratio']:.4f}, "
-          f"jitter {c_report['before_jitter_joints']:.1f} -> {c_report['after_jitter_joints']:.1f} m/s^2")
+          f"jitter {c_report['before_jitter_joints']:.1f} -> {c_report['after_jitter_joints']:.1f} m/s^2, object jitter "
+          f"{c_report['before_jitter_object']:.2f} -> {c_report['after_jitter_object']:.2f} m/s^2")
     print(f"InterAct-X: {INTERACT_X_HOURS} h = {clips:,.0f} clips of {N_FRAMES} frames; correction + augmentation "
           f"{per_clip:.1f} s/clip -> {clips * per_clip / 3600:,.1f} h on one {args.threads}-thread worker = "
           f"{clips * per_clip * args.threads / 3600:,.1f} CPU-hours")

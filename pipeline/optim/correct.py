@@ -24,6 +24,8 @@ from pipeline.quality.posed import pose_frames
 from pipeline.quality.surface import hand_joint_ids, layer_surface, quality_surface
 from schemas.optim import CorrectParams
 
+OBJECT_KEYS = ("object/rotation", "object/translation")
+
 
 def _copy(frames: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return {k: np.array(v, dtype=np.float32, copy=True) for k, v in pose_frames(frames).items()}
@@ -95,7 +97,9 @@ def _optimise(ctx: ClipContext, layer, params: CorrectParams,
                   hand_seconds=time.perf_counter() - started)
     if result.diverged:
         return {}, report, f"hand step: {result.diverged}"
-    arrays = {**body.arrays(), **obj.arrays(), "body/left_hand_pose": new_hands[:, :15],
+    # a kept object keeps its captured arrays bit for bit (not round-tripped through 6D)
+    moved_object = obj.arrays() if params.object_free else {k: ctx.tensors[k] for k in OBJECT_KEYS}
+    arrays = {**body.arrays(), **moved_object, "body/left_hand_pose": new_hands[:, :15],
               "body/right_hand_pose": new_hands[:, 15:]}
     out = {k: v.detach().cpu().numpy().astype(np.float32) for k, v in arrays.items()}
     if not all(np.isfinite(v).all() for v in out.values()):
