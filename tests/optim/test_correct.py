@@ -25,9 +25,9 @@ def _truth_error(frames, scene) -> tuple[float, float]:
 @pytest.mark.slow
 @pytest.mark.parametrize("scene_name", ["ball", "box"])
 def test_correction_figures_on_injected_artifacts(request, scene_name):
-    """Default iterations. Penetration, gap, contact ratio and jitter move the right way, and
-    the clip comes closer to the clean truth: the markers for the body artifacts, markers and
-    object surface points together where the object was displaced."""
+    """Default iterations. Penetration, gap, contact ratio and jitter move the right way; the
+    clip comes closer to the clean truth for the body artifacts, and where the object was
+    displaced the object is kept and the body moves to it by at most the displacement."""
     scene = request.getfixturevalue(scene_name)
     print(f"\n{scene_name}: figure before -> after (clean truth); truth error markers / object (mm)")
     for name, artifact in ARTIFACTS.items():
@@ -53,6 +53,11 @@ def test_correction_figures_on_injected_artifacts(request, scene_name):
             assert r["after_jitter_joints"] < 0.25 * r["before_jitter_joints"] and m1 < 0.7 * m0
         if name == "flat hands":  # a body-only artifact (the box's clean hands are flat already)
             assert m1 < m0 if scene_name == "ball" else m1 < 0.005
+        elif "offset" in artifact:
+            # The object is kept (issue 12: contact closes gaps by moving the body, never drags
+            # the object), so a displaced object stays where it was captured and the body
+            # follows it by no more than the displacement.
+            assert abs(o1 - o0) < 1e-3 and m1 < abs(artifact["offset"]) + 0.005
         else:
             assert m1 + o1 < m0 + o0
 
