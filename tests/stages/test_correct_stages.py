@@ -233,18 +233,23 @@ def test_a_diverged_correction_keeps_its_input_and_says_why(build):
 
 
 def test_a_dropped_capture_takes_its_augmented_clips_with_it(build, tmp_path):
-    # filter.captured with a penetration bound every captured clip exceeds: all captures go,
-    # and each augmented clip goes with its parent, naming it
-    strict = _variant(build / "params.yaml", "strict.yaml", filter={"captured": True, "max_penetration_m": 1e-9})
+    # filter.captured with a penetration bound between the captured clips' figures: those above
+    # it go, and each augmented clip goes with its parent, naming it. (A bound every clip
+    # exceeds would reject everything, and a stage that keeps nothing writes nothing, exit 1.)
+    augment = _stage(build, "augment")
+    pens = sorted(p for s in augment.seq_ids if augment.row(s)["origin"] == "mocap"
+                  for p in [augment.row(s).get("after_penetration_m")] if p is not None and p == p)
+    assert len(pens) >= 2 and pens[0] < pens[-1], pens
+    bound = (pens[0] + pens[-1]) / 2
+    strict = _variant(build / "params.yaml", "strict.yaml", filter={"captured": True, "max_penetration_m": bound})
     _run("filter", "--source", SOURCE, "--in", str(build / "data" / "augment" / SOURCE), "--out",
          str(tmp_path / "out"), "--metrics", str(tmp_path / "m.json"), "--quality", str(tmp_path / "q.json"),
          "-p", str(strict), cwd=build)
-    augment = _stage(build, "augment")
     out = StageReader(tmp_path / "out")
     rejects = {r["item"]: r["reason"] for r in out.rejects().to_pylist()}
     captured = [s for s in augment.seq_ids if augment.row(s)["origin"] == "mocap"]
     dropped = [s for s in captured if s in rejects]
-    assert dropped, "no captured clip exceeded a 1e-9 m penetration bound"
+    assert dropped, f"no captured clip exceeded a {bound} m penetration bound"
     for sid in augment.seq_ids:
         parent = augment.row(sid)["parent_id"]
         if parent in dropped:
