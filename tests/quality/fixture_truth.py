@@ -24,7 +24,7 @@ from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import body_layer
 from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
-from tests.stages.test_align_truth import native_frames, shared_vertices, yaw_fit
+from tests.stages.test_align_truth import match_truth, native_frames, shared_vertices, yaw_fit
 
 
 @dataclass(frozen=True)
@@ -66,22 +66,8 @@ def truth_clips(raw_dir: Path, sources_dir: Path, bodies: Path, marker_sets: dic
     truth = StageReader(sources_dir / "truth" / source)
     written = json.loads((sources_dir / source / "SYNTHETIC.json").read_text())["clips"]
     written_by_id = {f"{source}/{name}": c for c in written for name in (c["clip"], c["native_name"])}
-    by_file = {f: sid for sid in truth.seq_ids for f in truth.row(sid)["files"]}
-
-    def truth_id(row) -> str | None:
-        named = [sid for sid in truth.seq_ids if sid == row["sequence"] or sid.startswith(row["sequence"] + "/")]
-        if len(named) == 1:
-            return named[0]
-        item = row["item"].split("#")[0]
-        hits = {sid for f, sid in by_file.items() if f == item or f.startswith(item.rstrip("/") + "/")}
-        return hits.pop() if len(hits) == 1 else None
-
     rows = {c: raw.row(c) for c in raw.seq_ids}
-    bases = {c: truth_id(r) for c, r in rows.items()}
-    origin: dict[str, float] = {}
-    for c, base in bases.items():
-        if base is not None:
-            origin[base] = min(origin.get(base, np.inf), rows[c]["time_origin"])
+    bases, origin = match_truth(truth, rows)
     out = {}
     for clip_id, row in rows.items():
         base = bases[clip_id]

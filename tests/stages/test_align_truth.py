@@ -56,18 +56,12 @@ def shared_vertices(a: np.ndarray, b: np.ndarray, tol: float = 1e-4) -> tuple[np
     return ia, nn[ia]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("source", SOURCES)
-def test_aligned_fixture_matches_clean_truth(clean_build, source):
-    aligned = StageReader(clean_build / "data" / "align" / source)
-    truth = StageReader(clean_build / "sources" / "truth" / source)
-    root = clean_build / "bodies"
-    worst_body = worst_obj = 0.0
-    checked = 0
-    # which truth clip a native file holds: the writer recorded its files
+def match_truth(truth, rows: dict[str, dict]) -> tuple[dict[str, str | None], dict[str, float]]:
+    """(clip id -> the truth clip it was cut from, or None; truth clip -> its time origin).
+
+    A native file names its truth clip through the writer's record of files; a truth clip
+    split over files (IMHD parts) counts time from its first file."""
     by_file = {f: sid for sid in truth.seq_ids for f in truth.row(sid)["files"]}
-    written = json.loads((clean_build / "sources" / source / "SYNTHETIC.json").read_text())["clips"]
-    written_by_id = {f"{source}/{name}": c for c in written for name in (c["clip"], c["native_name"])}
 
     def truth_id(row) -> str | None:
         named = [sid for sid in truth.seq_ids if sid == row["sequence"] or sid.startswith(row["sequence"] + "/")]
@@ -77,13 +71,26 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         hits = {sid for f, sid in by_file.items() if f == item or f.startswith(item.rstrip("/") + "/")}
         return hits.pop() if len(hits) == 1 else None
 
-    rows = {c: aligned.row(c) for c in aligned.seq_ids}
     bases = {c: truth_id(r) for c, r in rows.items()}
-    # a truth clip may be split over files (IMHD parts): times count from its first file
     origin: dict[str, float] = {}
     for c, base in bases.items():
         if base is not None:
             origin[base] = min(origin.get(base, np.inf), rows[c]["time_origin"])
+    return bases, origin
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source", SOURCES)
+def test_aligned_fixture_matches_clean_truth(clean_build, source):
+    aligned = StageReader(clean_build / "data" / "align" / source)
+    truth = StageReader(clean_build / "sources" / "truth" / source)
+    root = clean_build / "bodies"
+    worst_body = worst_obj = 0.0
+    checked = 0
+    written = json.loads((clean_build / "sources" / source / "SYNTHETIC.json").read_text())["clips"]
+    written_by_id = {f"{source}/{name}": c for c in written for name in (c["clip"], c["native_name"])}
+    rows = {c: aligned.row(c) for c in aligned.seq_ids}
+    bases, origin = match_truth(truth, rows)
     for clip_id, row in rows.items():
         base = bases[clip_id]
         if base is None:
