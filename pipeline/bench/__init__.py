@@ -1,0 +1,5 @@
+"""The benchmark half of the toolkit: what the task models are trained and scored with.
+
+It reads released shards only (``data/release/<name>``), never the intermediate stages or
+raw sources. ``metrics`` holds the scores as pure functions.
+"""
