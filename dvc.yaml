@@ -12,7 +12,9 @@ stages:
       - pipeline/body/skinning.py
       - pipeline/exec/__init__.py
       - pipeline/exec/executors.py
-      - pipeline/features
+      - pipeline/features/__init__.py
+      - pipeline/features/clip.py
+      - pipeline/features/interaction.py
       - pipeline/geometry/__init__.py
       - pipeline/geometry/frames.py
       - pipeline/geometry/nearest.py
@@ -61,7 +63,9 @@ stages:
       - pipeline/body/skinning.py
       - pipeline/exec/__init__.py
       - pipeline/exec/executors.py
-      - pipeline/features
+      - pipeline/features/__init__.py
+      - pipeline/features/clip.py
+      - pipeline/features/interaction.py
       - pipeline/geometry/__init__.py
       - pipeline/geometry/frames.py
       - pipeline/geometry/nearest.py
@@ -191,7 +195,9 @@ stages:
         - pipeline/body/models.py
         - pipeline/body/skinning.py
         - pipeline/exec
-        - pipeline/features
+        - pipeline/features/__init__.py
+        - pipeline/features/clip.py
+        - pipeline/features/interaction.py
         - pipeline/geometry/__init__.py
         - pipeline/geometry/frames.py
         - pipeline/geometry/nearest.py
@@ -298,7 +304,18 @@ stages:
       - pipeline/geometry/rotations.py
       - pipeline/geometry/sdf.py
       - pipeline/io
-      - pipeline/optim
+      - pipeline/optim/__init__.py
+      - pipeline/optim/augment.py
+      - pipeline/optim/correct.py
+      - pipeline/optim/filter.py
+      - pipeline/optim/full_body.py
+      - pipeline/optim/hand_limits.py
+      - pipeline/optim/hands.py
+      - pipeline/optim/loop.py
+      - pipeline/optim/losses.py
+      - pipeline/optim/parametrisation.py
+      - pipeline/optim/runtime.py
+      - pipeline/optim/skinning.py
       - pipeline/quality/__init__.py
       - pipeline/quality/clip.py
       - pipeline/quality/distances.py
@@ -335,19 +352,21 @@ stages:
         - ${body_models.root}
         - pipeline/__init__.py
         - pipeline/body/__init__.py
-        - pipeline/body/correspond.py
         - pipeline/body/kinematics.py
         - pipeline/body/marker_sets
         - pipeline/body/models.py
         - pipeline/body/skinning.py
         - pipeline/exec
         - pipeline/features
-        - pipeline/geometry
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/frames.py
+        - pipeline/geometry/nearest.py
+        - pipeline/geometry/rotations.py
+        - pipeline/geometry/sdf.py
         - pipeline/io
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/objects
         - pipeline/optim
         - pipeline/quality
         - pipeline/store
@@ -364,8 +383,6 @@ stages:
         - stages/cli.py
         - stages/common.py
         - stages/correct.py
-        - stages/markers.py
-        - stages/optim_common.py
       params:
         - correct
         - markers.sets
@@ -391,19 +408,21 @@ stages:
         - ${body_models.root}
         - pipeline/__init__.py
         - pipeline/body/__init__.py
-        - pipeline/body/correspond.py
         - pipeline/body/kinematics.py
         - pipeline/body/marker_sets
         - pipeline/body/models.py
         - pipeline/body/skinning.py
         - pipeline/exec
         - pipeline/features
-        - pipeline/geometry
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/frames.py
+        - pipeline/geometry/nearest.py
+        - pipeline/geometry/rotations.py
+        - pipeline/geometry/sdf.py
         - pipeline/io
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/objects
         - pipeline/optim
         - pipeline/quality/__init__.py
         - pipeline/quality/clip.py
@@ -426,8 +445,6 @@ stages:
         - stages/augment.py
         - stages/cli.py
         - stages/common.py
-        - stages/markers.py
-        - stages/optim_common.py
       params:
         - augment
         - seed
@@ -453,20 +470,30 @@ stages:
         - data/augment/${key}
         - pipeline/__init__.py
         - pipeline/body/__init__.py
-        - pipeline/body/correspond.py
         - pipeline/body/kinematics.py
         - pipeline/body/marker_sets
         - pipeline/body/models.py
         - pipeline/body/skinning.py
         - pipeline/exec
-        - pipeline/features
-        - pipeline/geometry
+        - pipeline/geometry/__init__.py
+        - pipeline/geometry/frames.py
+        - pipeline/geometry/nearest.py
+        - pipeline/geometry/rotations.py
+        - pipeline/geometry/sdf.py
         - pipeline/io
-        - pipeline/motion/__init__.py
-        - pipeline/motion/canonical.py
-        - pipeline/motion/world.py
-        - pipeline/objects
-        - pipeline/optim
+        - pipeline/optim/__init__.py
+        - pipeline/optim/augment.py
+        - pipeline/optim/columns.py
+        - pipeline/optim/correct.py
+        - pipeline/optim/filter.py
+        - pipeline/optim/full_body.py
+        - pipeline/optim/hand_limits.py
+        - pipeline/optim/hands.py
+        - pipeline/optim/loop.py
+        - pipeline/optim/losses.py
+        - pipeline/optim/parametrisation.py
+        - pipeline/optim/runtime.py
+        - pipeline/optim/skinning.py
         - pipeline/quality
         - pipeline/store
         - schemas/__init__.py
@@ -482,8 +509,6 @@ stages:
         - stages/cli.py
         - stages/common.py
         - stages/filter.py
-        - stages/markers.py
-        - stages/optim_common.py
       params:
         - filter
         - augment.horizontal_range_m   # the filter checks its displacement bound is reachable
@@ -619,7 +644,9 @@ stages:
       - pipeline/body/skinning.py
       - pipeline/exec/__init__.py
       - pipeline/exec/executors.py
-      - pipeline/features
+      - pipeline/features/__init__.py
+      - pipeline/features/clip.py
+      - pipeline/features/interaction.py
       - pipeline/geometry/__init__.py
       - pipeline/geometry/frames.py
       - pipeline/geometry/nearest.py

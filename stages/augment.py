@@ -10,19 +10,25 @@ from pathlib import Path
 import numpy as np
 import typer
 
-from pipeline.exec.stage_loop import SequenceResult, SequenceTask
+from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
+from pipeline.features.derived import clip_derived
 from pipeline.optim import AugmentParams, augment_clip
+from pipeline.optim.clip_stage import load_clip, run_clip_stage
+from pipeline.optim.columns import figure_columns
 from pipeline.quality.posed import pose_frames
+from pipeline.store import StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
+    check_output,
+    executor_from,
+    fail,
+    note_device,
     params_or_exit,
     print_counts,
     stage_dir,
     write_metrics,
 )
-from stages.markers import clip_derived
-from stages.optim_common import figure_columns, load_clip, run_clip_stage
 
 # columns that describe the captured clip's correction, not its augmentations; but an
 # augmented clip keeps its parent's correct_status (made from a corrected, untouched or
@@ -78,10 +84,16 @@ def augment(
     contact_distance_change_m, align_error, penetration_m, ...).
     """
     params = params_or_exit(params_path)
+    src = in_dir or stage_dir(params, "correct", source)
     out = out_dir or stage_dir(params, "augment", source)
-    writer, index = run_clip_stage(params, "augment", source, in_dir or stage_dir(params, "correct", source), out,
-                                   augment_worker, {"augment": params.augment.model_dump(mode="json"),
-                                                    "seed": params.seed}, force)
+    check_output(out, "augment", source, inputs=[src], force=force)
+    note_device("augment", params.augment.device)
+    try:
+        writer, index = run_clip_stage(params, "augment", source, src, out, augment_worker,
+                                       {"augment": params.augment.model_dump(mode="json"), "seed": params.seed},
+                                       executor_from(params), force)
+    except (FileNotFoundError, StageFailed, StageRefused) as err:
+        fail(str(err))
     augmented = [r for r in index if r.get("origin") == "augmented"]
     status = Counter(r["augment_status"] for r in augmented)
     report = {"source": source, "synthetic": params.synthetic, "captured": len(index) - len(augmented),

@@ -1,5 +1,6 @@
 """What every stage command shares: params loading with exit code 2, executor, paths, the
-output-folder check and --force, the store's refusals as exit 1, the closing counts line."""
+output-folder check and --force, the store's refusals as exit 1, the closing counts line,
+the note when a stage asks for a GPU that torch does not see."""
 
 from __future__ import annotations
 
@@ -111,3 +112,11 @@ def print_counts(counts, out: Path | None = None, detail: str = "") -> None:
     tail = f" ({detail})" if detail else ""
     console.print(f"{counts.stage} {counts.source}: {counts.n_input} in, {counts.n_sequences} out, "
                   f"{counts.n_rejected} rejected -> {out}{tail}", highlight=False)
+
+
+def note_device(stage: str, device: str) -> None:
+    """Say so when ``device`` is cuda but torch sees no GPU (the stage then runs on the CPU)."""
+    import torch  # here: the stages that never name a device do without it
+
+    if device == "cuda" and not torch.cuda.is_available():
+        console.print(f"{stage}: device cuda asked for, but torch sees no GPU: running on the CPU", highlight=False)

@@ -8,21 +8,26 @@ from pathlib import Path
 
 import typer
 
-from pipeline.exec.stage_loop import SequenceResult, SequenceTask
+from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
+from pipeline.features.derived import clip_derived
 from pipeline.optim import CorrectParams, correct_clip
+from pipeline.optim.clip_stage import load_clip, run_clip_stage
+from pipeline.optim.columns import figure_columns, prefixed
 from pipeline.quality.posed import pose_frames
 from pipeline.quality.summary import dataset_figures
+from pipeline.store import StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
+    check_output,
+    executor_from,
     fail,
+    note_device,
     params_or_exit,
     print_counts,
     stage_dir,
     write_metrics,
 )
-from stages.markers import clip_derived
-from stages.optim_common import figure_columns, load_clip, prefixed, run_clip_stage
 
 
 def correct_worker(task: SequenceTask) -> SequenceResult:
@@ -62,9 +67,15 @@ def correct(
     if limits is None or not Path(limits).is_file():
         fail(f"correct.hand_limits: {'null' if limits is None else f'{limits} does not exist'}; the hand step "
              "needs the range-of-motion limits file (run `interact hand-limits`, or `dvc repro hand-limits`)")
+    src = in_dir or stage_dir(params, "markers", source)
     out = out_dir or stage_dir(params, "correct", source)
-    writer, index = run_clip_stage(params, "correct", source, in_dir or stage_dir(params, "markers", source), out,
-                                   correct_worker, {"correct": params.correct.model_dump(mode="json")}, force)
+    check_output(out, "correct", source, inputs=[src], force=force)
+    note_device("correct", params.correct.device)
+    try:
+        writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker,
+                                       {"correct": params.correct.model_dump(mode="json")}, executor_from(params), force)
+    except (FileNotFoundError, StageFailed, StageRefused) as err:
+        fail(str(err))
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]
     report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,

@@ -17,6 +17,7 @@ from pipeline.exec.stage_loop import (
 )
 from pipeline.optim import FilterParams, filter_clip
 from pipeline.optim.augment import max_offset
+from pipeline.optim.columns import prefixed
 from pipeline.quality.summary import dataset_figures
 from pipeline.store import StageReader, StageRefused
 from stages.common import (
@@ -30,7 +31,6 @@ from stages.common import (
     stage_dir,
     write_metrics,
 )
-from stages.optim_common import prefixed
 
 
 def clip_report(row: dict) -> dict:

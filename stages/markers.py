@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import warnings
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,6 @@ import typer
 from pipeline.body.correspond import correspond, correspondence_error, load_correspondence
 from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import BodyModelError, body_layer, check_body_models
-from pipeline.body.skinning import SubsetSkinner
 from pipeline.exec.stage_loop import (
     SequenceResult,
     SequenceTask,
@@ -23,8 +21,7 @@ from pipeline.exec.stage_loop import (
     load_sequence,
     run_sequence_stage,
 )
-from pipeline.features.clip import body_shape, clip_layer, derived_arrays
-from pipeline.features.interaction import FeatureConfig
+from pipeline.features.derived import clip_derived, derived_config
 from pipeline.geometry.bps import bps_basis, load_bps_basis
 from pipeline.objects.assets import AssetConfig, object_assets
 from pipeline.store import StageReader, StageRefused
@@ -44,24 +41,6 @@ from stages.common import (
 app = typer.Typer(
     help="Stage markers@<source> (`interact markers --source S`) and marker tools (`interact markers correspond`).",
 )
-
-
-@lru_cache(maxsize=8)
-def _skinner(root: str, family: str, gender: str, num_betas: int, marker_set: str,
-             subject_key: str | None, in_dir: str) -> SubsetSkinner:
-    layer = clip_layer(root, family, gender, num_betas, subject_key, in_dir)
-    return SubsetSkinner(layer, load_marker_set(marker_set, root).ids)
-
-
-def clip_derived(frames: dict, row: dict, statics: dict, cfg: dict, in_dir: str) -> tuple[dict, dict]:
-    """Markers, joints, features (frame arrays) and canonical frame (statics) of one clip as
-    this stage computes them; ``cfg`` is the stage config of `markers` (also the correct and
-    augment stages', which recompute them after changing poses)."""
-    family = row["body_model"]
-    num_betas, key = body_shape(row, cfg["template_keys"])
-    skinner = _skinner(cfg["body_models_root"], family, row["gender"], num_betas, cfg["sets"][family], key, in_dir)
-    return derived_arrays(frames, statics["betas"][:num_betas], skinner, family,
-                          cfg["sample_points"][row["object"]], FeatureConfig(**cfg["features"]))
 
 
 def markers_worker(task: SequenceTask) -> SequenceResult:
@@ -157,30 +136,6 @@ def markers(
               "synthetic": params.synthetic, **_correspondence_metric(params)}
     write_metrics(metrics or Path("metrics") / "markers" / f"{source}.json", report)
     print_counts(writer)
-
-
-def derived_config(params, reader: StageReader, objects: dict[str, dict]) -> dict:
-    """The settings `clip_derived` needs for the clips of ``reader`` (objects: name -> assets)."""
-    m = params.markers
-    statics = reader.statics()
-    return dict(
-        body_models_root=str(params.body_models.root), sets=dict(m.sets),
-        template_keys=sorted(f"{g}/{k}" for g, sub in statics.groups() for k, _ in sub.arrays()),
-        sample_points={k: v["sample_points"] for k, v in objects.items()},
-        features=dict(foot_markers=tuple(_foot_markers(m.sets, params.body_models.root)),
-                      contact_markers=tuple(_contact_markers(m.sets, params.body_models.root)),
-                      contact_height=m.foot_contact_height, contact_speed=m.foot_contact_speed,
-                      fps=params.resample.fps),
-    )
-
-
-def _foot_markers(sets: dict[str, str], root: Path) -> list[int]:
-    roles = load_marker_set(sets["smplx"], root).roles
-    return [int(i) for i in np.concatenate([roles["right_foot"], roles["left_foot"]])]
-
-
-def _contact_markers(sets: dict[str, str], root: Path) -> list[int]:
-    return [int(i) for i in load_marker_set(sets["smplx"], root).roles["foot_contact"]]
 
 
 @app.command("correspond")
