@@ -39,7 +39,10 @@ class BodyModelParams(_Section):
 
 class ExecutorParams(_Section):
     kind: Literal["serial", "process", "ray"] = "process"
-    """serial: in the stage process; process: local spawn pool; ray: a Ray cluster."""
+    """serial: in the stage process; process: local process pool; ray: a Ray cluster."""
+    start_method: Literal["auto", "fork", "spawn", "forkserver"] = "auto"
+    """Process pool start method; auto: fork (fast start) unless CUDA is initialised in the
+    stage process or the platform lacks fork, then spawn."""
     workers: int = Field(2, ge=1, le=4096)
     """Parallel workers (processes, or Ray CPUs)."""
     address: str | None = None

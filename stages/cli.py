@@ -6,45 +6,47 @@ takes --source / --in / --out defaulting from params, and runs outside DVC as we
 
 from __future__ import annotations
 
+import importlib
+import sys
 from pathlib import Path
 
 import typer
 from rich.console import Console
 
-from pipeline.sources import get_adapter
-from stages.align import align
-from stages.annotate import annotate
-from stages.augment import augment
-from stages.card import card
 from stages.common import PARAMS_OPTION, fail, params_or_exit
-from stages.correct import correct
-from stages.dag_cmd import app as dag_app
-from stages.filter import filter_stage
-from stages.hand_limits import hand_limits
-from stages.ingest import ingest
-from stages.inspect_cmd import inspect
-from stages.markers import app as markers_app
-from stages.release import release
-from stages.render import render
-from stages.resample import resample
-from stages.split import split
-from stages.synth import synth_bodies, synth_preview, synth_sources
 
-app = typer.Typer(
-    name="interact",
-    help=(
-        "Build the InterAct / InterAct-X human-object interaction datasets and benchmark "
+DATA, SYNTH, TOOLS = "Data stages", "Synthetic fixture build", "Tools"
+# command -> (module, attribute, help panel): a function becomes a command, a typer app a
+# group. Read by pipeline/dag/code_deps.py (which module a dvc.yaml command runs) and
+# imported lazily: `interact ingest` imports stages.ingest alone, not every stage (a stage
+# run starts seconds sooner; `interact --help` still imports them all).
+COMMANDS: dict[str, tuple[str, str, str | None]] = {
+    "inspect": ("stages.inspect_cmd", "inspect", None),
+    "synth-bodies": ("stages.synth", "synth_bodies", SYNTH),
+    "synth-sources": ("stages.synth", "synth_sources", SYNTH),
+    "synth-preview": ("stages.synth", "synth_preview", SYNTH),
+    "ingest": ("stages.ingest", "ingest", DATA),
+    "resample": ("stages.resample", "resample", DATA),
+    "align": ("stages.align", "align", DATA),
+    "markers": ("stages.markers", "app", DATA),
+    "hand-limits": ("stages.hand_limits", "hand_limits", DATA),
+    "correct": ("stages.correct", "correct", DATA),
+    "augment": ("stages.augment", "augment", DATA),
+    "filter": ("stages.filter", "filter_stage", DATA),
+    "annotate": ("stages.annotate", "annotate", DATA),
+    "split": ("stages.split", "split", DATA),
+    "release": ("stages.release", "release", DATA),
+    "card": ("stages.card", "card", DATA),
+    "render": ("stages.render", "render", TOOLS),
+    "dag": ("stages.dag_cmd", "app", TOOLS),
+}
+
+HELP = ("Build the InterAct / InterAct-X human-object interaction datasets and benchmark "
         "models on them.\n\nThe stages run in order under DVC (`dvc repro`); each one is also "
         "a subcommand here. Start with `interact params check`, then `dvc repro`, then "
-        "`interact inspect data/<stage>/<source>`."
-    ),
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-)
+        "`interact inspect data/<stage>/<source>`.")
 
 params_app = typer.Typer(help="Validate and show params.yaml.", no_args_is_help=True)
-app.add_typer(params_app, name="params")
 
 
 @params_app.command("check")
@@ -52,6 +54,8 @@ def params_check(params: Path = PARAMS_OPTION) -> None:
     """Validate params.yaml: every key and value, settings that must agree (e.g.
     align.min_clip_frames <= align.clip_max_frames), keys given twice, and each
     sources.<name>.options against that source's reader. Exit 2 naming each problem."""
+    from pipeline.sources import get_adapter  # here: the sources package imports torch
+
     p = params_or_exit(params)
     errors = []
     for name, source in sorted(p.sources.items()):
@@ -81,25 +85,33 @@ def params_show(params: Path = PARAMS_OPTION) -> None:
     Console().print_json(p.model_dump_json())
 
 
-app.command("inspect")(inspect)
-app.command("synth-bodies", rich_help_panel="Synthetic fixture build")(synth_bodies)
-app.command("synth-sources", rich_help_panel="Synthetic fixture build")(synth_sources)
-app.command("synth-preview", rich_help_panel="Synthetic fixture build")(synth_preview)
-app.command("ingest", rich_help_panel="Data stages")(ingest)
-app.command("resample", rich_help_panel="Data stages")(resample)
-app.command("align", rich_help_panel="Data stages")(align)
-app.add_typer(markers_app, name="markers", rich_help_panel="Data stages")
-app.command("hand-limits", rich_help_panel="Data stages")(hand_limits)
-app.command("correct", rich_help_panel="Data stages")(correct)
-app.command("augment", rich_help_panel="Data stages")(augment)
-app.command("filter", rich_help_panel="Data stages")(filter_stage)
-app.command("annotate", rich_help_panel="Data stages")(annotate)
-app.command("split", rich_help_panel="Data stages")(split)
-app.command("release", rich_help_panel="Data stages")(release)
-app.command("card", rich_help_panel="Data stages")(card)
-app.command("render", rich_help_panel="Tools")(render)
-app.add_typer(dag_app, name="dag", rich_help_panel="Tools")
+def build_app(names=COMMANDS) -> typer.Typer:
+    """The `interact` app with the subcommands ``names`` of COMMANDS (importing their
+    modules) and `params`."""
+    app = typer.Typer(name="interact", help=HELP, no_args_is_help=True, add_completion=False,
+                      pretty_exceptions_enable=False)
+    app.add_typer(params_app, name="params")
+    for name in names:
+        module, attribute, panel = COMMANDS[name]
+        target = getattr(importlib.import_module(module), attribute)
+        if isinstance(target, typer.Typer):
+            app.add_typer(target, name=name, rich_help_panel=panel)
+        else:
+            app.command(name, rich_help_panel=panel)(target)
+    return app
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The `interact` entry point: mounts only the subcommand asked for (all for --help)."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    build_app([args[0]] if args and args[0] in COMMANDS else COMMANDS)(args, prog_name="interact")
+
+
+def __getattr__(name: str):
+    if name == "app":  # `from stages.cli import app`: every subcommand
+        return build_app()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 if __name__ == "__main__":
-    app()
+    main()

@@ -52,7 +52,7 @@ def fail(message: str, code: int = 1) -> NoReturn:
 def executor_from(params: Params) -> Executor:
     ex = params.executor
     try:
-        return make_executor(ex.kind, ex.workers, ex.progress, ex.address)
+        return make_executor(ex.kind, ex.workers, ex.progress, ex.address, ex.start_method)
     except ExecutorUnavailable as err:  # e.g. kind ray without ray installed: a set-up error
         fail(str(err))
 

@@ -7,8 +7,9 @@ that defines the ``interact`` subcommand, then every project module it imports
 the way (importing ``a.b.c`` runs ``a/__init__.py`` and ``a/b/__init__.py``), and the
 data files that ship beside those modules (JSON, prompts: package data read at run time).
 
-``stages/cli.py`` (the dispatcher) counts as a dependency of every stage, but not what it
-imports for the other subcommands: it only maps names to functions.
+``stages/cli.py`` (the dispatcher) counts as a dependency of every stage, but not the
+modules of the other subcommands: its ``COMMANDS`` table maps names to modules, imported
+only for the subcommand that runs.
 
 What this cannot see: modules imported by a computed name (``import_module(f"...{x}")``).
 A stage that does that lists the whole package as a dep (``pipeline/synth`` for the
@@ -169,36 +170,18 @@ def import_closure(modules: Iterable[str], root: Path, key: str | None = None) -
 
 
 def subcommand_modules(root: Path) -> dict[str, str]:
-    """``interact`` subcommand name -> module that defines it, read from stages/cli.py.
-
-    Understands ``app.command("name")(function)`` and ``app.add_typer(sub_app, name="name")``
-    where the function or app was imported with ``from module import x [as y]``.
-    """
+    """``interact`` subcommand name -> module that defines it, read from the ``COMMANDS``
+    table of stages/cli.py (``{"name": ("module", "attribute", panel), ...}``)."""
     cli = module_path(CLI_MODULE, root)
     tree = ast.parse(cli.read_text(), filename=str(cli))
-    origin: dict[str, str] = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            for alias in node.names:
-                origin[alias.asname or alias.name] = node.module
-    commands: dict[str, str] = {}
-    for node in ast.walk(tree):
-        if not isinstance(node, ast.Call):
-            continue
-        func = node.func
-        # app.command("name", ...)(function)
-        if (isinstance(func, ast.Call) and isinstance(func.func, ast.Attribute)
-                and func.func.attr == "command" and func.args
-                and isinstance(func.args[0], ast.Constant) and node.args
-                and isinstance(node.args[0], ast.Name) and node.args[0].id in origin):
-            commands[func.args[0].value] = origin[node.args[0].id]
-        # app.add_typer(sub_app, name="name")
-        if (isinstance(func, ast.Attribute) and func.attr == "add_typer" and node.args
-                and isinstance(node.args[0], ast.Name) and node.args[0].id in origin):
-            for kw in node.keywords:
-                if kw.arg == "name" and isinstance(kw.value, ast.Constant):
-                    commands[kw.value.value] = origin[node.args[0].id]
-    return commands
+        target = node.target if isinstance(node, ast.AnnAssign) else (
+            node.targets[0] if isinstance(node, ast.Assign) and len(node.targets) == 1 else None)
+        if isinstance(target, ast.Name) and target.id == "COMMANDS" and isinstance(node.value, ast.Dict):
+            return {key.value: value.elts[0].value for key, value in zip(node.value.keys, node.value.values, strict=True)
+                    if isinstance(key, ast.Constant) and isinstance(value, ast.Tuple)
+                    and isinstance(value.elts[0], ast.Constant)}
+    raise ValueError(f"{cli}: no COMMANDS table of subcommand -> (module, attribute, panel)")
 
 
 def command_module(cmd: str, commands: dict[str, str]) -> tuple[str | None, str | None]:

@@ -1,4 +1,4 @@
-"""Executors for per-sequence work: serial, a local spawn process pool, or Ray.
+"""Executors for per-sequence work: serial, a local process pool (fork or spawn), or Ray.
 
 Workers return arrays; the stage process alone writes shards (one writer per shard).
 """

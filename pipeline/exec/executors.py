@@ -124,23 +124,39 @@ def _watch_parent(parent_pid: int) -> None:
     os._exit(1)
 
 
-class ProcessExecutor(Executor):
-    """A local pool of ``workers`` spawned processes (spawn: safe with torch and threads);
-    the workers exit with the stage process (`exit_with_parent`)."""
+def start_method(asked: str = "auto") -> str:
+    """The multiprocessing start method of a local pool. ``auto``: fork where the platform
+    has it and this process has not initialised CUDA (a forked worker starts in
+    milliseconds; a spawned one re-imports torch and the stage, seconds per worker and
+    stage), else spawn. zarr and torch's CPU thread pools reset themselves in a forked
+    child; CUDA does not, hence spawn once it is initialised here."""
+    if asked != "auto":
+        return asked
+    if "fork" not in mp.get_all_start_methods():
+        return "spawn"
+    torch = sys.modules.get("torch")
+    cuda_ready = torch is not None and torch.cuda.is_initialized()
+    return "spawn" if cuda_ready else "fork"
 
-    def __init__(self, workers: int = 2, progress: bool = True):
-        self.workers, self.progress = workers, progress
+
+class ProcessExecutor(Executor):
+    """A local pool of ``workers`` processes (`start_method`); the workers exit with the
+    stage process (`exit_with_parent`)."""
+
+    def __init__(self, workers: int = 2, progress: bool = True, method: str = "auto"):
+        self.workers, self.progress, self.method = workers, progress, method
 
     def map(self, fn: Callable, items: Sequence, desc: str = "working") -> Iterator[Outcome]:
         if len(items) <= 1 or self.workers <= 1:
             yield from SerialExecutor(self.progress).map(fn, items, desc)
             return
-        bar = self._bar(len(items), desc)
-        ctx = mp.get_context("spawn")
+        ctx = mp.get_context(start_method(self.method))
+        bar = None
         try:
-            with ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+            with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=ctx,
                                      initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_call, fn, item) for item in items]
+                bar = self._bar(len(items), desc)  # its refresh thread after the workers forked
                 for future in futures:
                     yield future.result()
                     if bar:
@@ -189,11 +205,11 @@ class RayExecutor(Executor):
 
 
 def make_executor(kind: str = "process", workers: int = 2, progress: bool = True,
-                  address: str | None = None) -> Executor:
+                  address: str | None = None, start_method: str = "auto") -> Executor:
     if kind == "serial":
         return SerialExecutor(progress)
     if kind == "process":
-        return ProcessExecutor(workers, progress)
+        return ProcessExecutor(workers, progress, start_method)
     if kind == "ray":
         return RayExecutor(address, workers, progress)
     raise ValueError(f"executor.kind={kind!r}: expected one of serial, process, ray")

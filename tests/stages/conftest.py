@@ -1,10 +1,13 @@
 """A fixture build in a temporary project: params.yaml pointing at tmp folders, stages run
-through the real `interact` CLI (subprocesses), as DVC would run them."""
+through the real `interact` CLI: as DVC runs them (`interact`, a subprocess) or in this
+process (`interact_here`, where a subprocess would add only a second torch import)."""
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
+import traceback
 from pathlib import Path
 
 import pytest
@@ -39,6 +42,23 @@ def interact(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     return res
 
 
+def interact_here(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """`interact *args` run in this process by the CLI's own app (``cwd`` as the working
+    folder); exit code, stdout and stderr as `interact` gives them (a crash's traceback in
+    stderr)."""
+    from typer.testing import CliRunner
+
+    from stages.cli import COMMANDS, build_app
+
+    app = build_app([args[0]] if args[0] in COMMANDS else COMMANDS)
+    with contextlib.chdir(cwd):
+        res = CliRunner().invoke(app, list(args), prog_name="interact")
+    stderr = res.stderr
+    if res.exception is not None and not isinstance(res.exception, SystemExit):
+        stderr += "".join(traceback.format_exception(res.exception))
+    return subprocess.CompletedProcess(["interact", *args], res.exit_code, res.stdout, stderr)
+
+
 @pytest.fixture(scope="session")
 def clean_build(tmp_path_factory) -> Path:
     """synth-bodies + synth-sources (artifacts off) + ingest/resample/align for all sources."""
@@ -48,6 +68,6 @@ def clean_build(tmp_path_factory) -> Path:
     for source in yaml.safe_load(params.read_text())["sources"]:
         steps += [("ingest", "--source", source), ("resample", "--source", source), ("align", "--source", source)]
     for step in steps:
-        res = interact(*step, "-p", str(params), cwd=REPO)
+        res = interact_here(*step, "-p", str(params), cwd=REPO)
         assert res.returncode == 0, f"{step}: {res.stderr[-3000:]}"
     return folder

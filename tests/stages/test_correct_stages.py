@@ -1,18 +1,17 @@
 """correct@S -> augment@S -> filter@S through the real CLI on a SYNTHETIC fixture build.
 
 One source (GRAB: SMPL-X with per-subject templates), artifacts on, the published
-pipeline up to markers, then the three stages with few iterations (set below): the test is
+pipeline up to markers (copied from the checkout's fixture build when that is up to date,
+else built here), then the three stages with few iterations (set below): the test is
 about the wiring, counts, columns and metrics; the optimisation's own figures at the
-published iterations are asserted in tests/optim. The module took 7.6 min on the shared
-2-core machine (under ~4x load), 2.7 of them in synth-bodies + synth-sources and 3.4 in
-the runs of correct / augment / filter / markers below; expect about a quarter of that on
-two free cores.
+published iterations are asserted in tests/optim.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import shutil
 import time
 
 import numpy as np
@@ -22,7 +21,8 @@ import yaml
 
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.store import StageReader
-from tests.stages.conftest import REPO, interact, write_params
+from tests.conftest import repo_build
+from tests.stages.conftest import REPO, interact, interact_here, write_params
 
 SOURCE = "grab"
 N_VARIANTS = 2
@@ -39,7 +39,7 @@ pytestmark = pytest.mark.slow
 
 def _run(*args, cwd):
     started = time.perf_counter()
-    res = interact(*args, cwd=cwd)
+    res = interact_here(*args, cwd=cwd)
     assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
     print(f"{' '.join(args[:3])}: {time.perf_counter() - started:.1f} s")
     return res
@@ -66,13 +66,26 @@ def _variant(base, name, **sections):
 
 
 @pytest.fixture(scope="module")
-def build(tmp_path_factory):
-    """The fixture build up to filter, plus a planted bad augmentation run beside it."""
+def optim_build(tmp_path_factory):
+    """The fixture build up to filter, plus a planted bad augmentation run beside it. Its
+    align and markers shards are the checkout's fixture build (copied) when that is up to
+    date (`repo_build`, as in CI after `dvc repro`), else built here."""
     folder = tmp_path_factory.mktemp("optim-build")
     params = _params(folder, **FAST)
-    for step in [("synth-bodies",), ("synth-sources",), ("ingest", "--source", SOURCE),
-                 ("resample", "--source", SOURCE), ("align", "--source", SOURCE), ("markers", "--source", SOURCE),
-                 ("hand-limits",), ("correct", "--source", SOURCE), ("augment", "--source", SOURCE), ("filter", "--source", SOURCE)]:
+    shared = repo_build(f"markers@{SOURCE}")
+    if shared is None:
+        steps = [("synth-bodies",), ("synth-sources",), ("ingest", "--source", SOURCE), ("resample", "--source", SOURCE),
+                 ("align", "--source", SOURCE), ("markers", "--source", SOURCE)]
+    else:
+        built = yaml.safe_load((shared / "params.yaml").read_text())
+        for stage in ("align", "markers"):
+            shutil.copytree(shared / built["data_dir"] / stage / SOURCE, folder / "data" / stage / SOURCE)
+        params = _variant(params, params.name, body_models={"root": str(shared / built["body_models"]["root"])},
+                          markers={"sets": built["markers"]["sets"]})
+        steps = []
+    print(f"\nalign + markers: {'copied from ' + str(shared) if shared else 'built here'}")
+    for step in [*steps, ("hand-limits",), ("correct", "--source", SOURCE), ("augment", "--source", SOURCE),
+                 ("filter", "--source", SOURCE)]:
         _run(*step, "-p", str(params), cwd=folder)
     # planted: offsets far beyond what the arms reach, few iterations
     planted = _variant(params, "planted.yaml", augment={"iterations": 1, "n_variants": 1, "horizontal_range_m": 2.0,
@@ -88,6 +101,11 @@ def build(tmp_path_factory):
          "--metrics", str(folder / "planted-filter.json"), "--quality", str(folder / "planted-quality.json"),
          "-p", str(planted), cwd=folder)
     return folder
+
+
+@pytest.fixture
+def build(optim_build):
+    return optim_build
 
 
 def _stage(build, stage) -> StageReader:
