@@ -16,9 +16,10 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 SHARED_REAL = REPO.parent / "shared" / "real"
 REQUIRE_BUILD = "INTERACT_REQUIRE_BUILD"  # set (CI, after `dvc repro`): a fixture_build skip fails
-# Fixtures that build many stages; every test using one runs on the same xdist worker, so
-# that `pytest -n auto --dist loadgroup` builds each once.
-GROUPED_FIXTURES = ("clean_build", "optim_build")
+# Session fixtures that build many stages for several modules: their tests share one xdist
+# worker, so that `pytest -n auto --dist loadgroup` builds each once. Every other test is
+# grouped by its module (a module's fixtures are built once, too).
+GROUPED_FIXTURES = ("clean_build",)
 
 
 if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per xdist worker: -n auto fills the cores
@@ -45,8 +46,7 @@ def repo_build(*stages: str) -> Path | None:
 def pytest_collection_modifyitems(config, items):
     for item in items:
         groups = [name for name in GROUPED_FIXTURES if name in getattr(item, "fixturenames", ())]
-        if groups:
-            item.add_marker(pytest.mark.xdist_group(groups[0]))
+        item.add_marker(pytest.mark.xdist_group(groups[0] if groups else item.nodeid.split("::")[0]))
 
 
 @pytest.hookimpl(wrapper=True)

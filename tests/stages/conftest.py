@@ -1,6 +1,7 @@
 """A fixture build in a temporary project: params.yaml pointing at tmp folders, stages run
-through the real `interact` CLI: as DVC runs them (`interact`, a subprocess) or in this
-process (`interact_here`, where a subprocess would add only a second torch import)."""
+through the real `interact` CLI: in this process (`interact`: the CLI's own app, where a
+subprocess would add only a second torch import) or as DVC runs them
+(`interact_process`, a subprocess: for what only a process shows)."""
 
 from __future__ import annotations
 
@@ -36,13 +37,14 @@ def write_params(folder: Path, **overrides) -> Path:
     return path
 
 
-def interact(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def interact_process(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """`python -m stages.cli *args` in a subprocess, as DVC runs a stage."""
     res = subprocess.run([sys.executable, "-m", "stages.cli", *args], capture_output=True, text=True,
                          cwd=cwd, env=None)
     return res
 
 
-def interact_here(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def interact(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     """`interact *args` run in this process by the CLI's own app (``cwd`` as the working
     folder); exit code, stdout and stderr as `interact` gives them (a crash's traceback in
     stderr)."""
@@ -68,6 +70,6 @@ def clean_build(tmp_path_factory) -> Path:
     for source in yaml.safe_load(params.read_text())["sources"]:
         steps += [("ingest", "--source", source), ("resample", "--source", source), ("align", "--source", source)]
     for step in steps:
-        res = interact_here(*step, "-p", str(params), cwd=REPO)
+        res = interact(*step, "-p", str(params), cwd=REPO)
         assert res.returncode == 0, f"{step}: {res.stderr[-3000:]}"
     return folder

@@ -22,7 +22,7 @@ import yaml
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.store import StageReader
 from tests.conftest import repo_build
-from tests.stages.conftest import REPO, interact, interact_here, write_params
+from tests.stages.conftest import REPO, interact, write_params
 
 SOURCE = "grab"
 N_VARIANTS = 2
@@ -39,7 +39,7 @@ pytestmark = pytest.mark.slow
 
 def _run(*args, cwd):
     started = time.perf_counter()
-    res = interact_here(*args, cwd=cwd)
+    res = interact(*args, cwd=cwd)
     assert res.returncode == 0, f"{args}: {res.stderr[-3000:]}"
     print(f"{' '.join(args[:3])}: {time.perf_counter() - started:.1f} s")
     return res
