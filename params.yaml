@@ -111,6 +111,7 @@ correct:
   hand_limits: data/hand_limits/hand_limits.json  # range-of-motion limits (the hand-limits stage writes them)
   divergence_factor: 10.0          # diverged: loss not finite or above this x its start ...
   divergence_floor: 1.0            # ... or above this x the factor (clean inputs start near 0)
+  keep_if_worse: [penetration_m, jitter_object]  # [ours] a clip whose correction worsens these stays as captured (status kept)
 
 augment:
   device: cpu

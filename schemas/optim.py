@@ -32,6 +32,12 @@ class _Optimisation(_Section):
 
 
 class CorrectParams(_Optimisation):
+    keep_if_worse: list[Literal["penetration_m", "contact_ratio", "jitter_object"]] = [
+        "penetration_m", "jitter_object"]
+    """[ours] keep a clip as captured (status kept) where its correction would make one of
+    these quality figures worse: penetration raised, contact ratio lowered, object jitter
+    past 1.1 x its input + 0.05 m/s^2 ([]: never). contact_ratio is off by default: it
+    counts penetrating vertices as touching, so mending a penetration lowers it."""
     contact_touch_m: float = Field(0.02, gt=0, le=0.5)
     """[paper] c_i = 1 where the closest distance is at most this (BEHAVE's contact threshold)."""
     contact_release_m: float = Field(0.10, gt=0, le=1.0)

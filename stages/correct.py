@@ -38,9 +38,11 @@ def correct_worker(task: SequenceTask) -> SequenceResult:
     arrays, canonical = clip_derived(corrected, row, statics, task.config["derived"], task.in_dir)
     status = report.pop("status")
     diverged = report.pop("diverged")
+    kept = report.pop("kept")
     quality = {k: v for k, v in report.items() if k.startswith(("before_", "after_"))}
     steps = {k: v for k, v in report.items() if k not in quality}
     out_row = {**row, "origin": "mocap", "parent_id": None, "correct_status": status, "correct_diverged": diverged,
+               "correct_kept": kept,
                **figure_columns(quality, ""), **figure_columns(steps, "correct_")}
     return SequenceResult(outputs=[(out_row, {**corrected, **arrays}, {**statics, **canonical})])
 
@@ -59,8 +61,9 @@ def correct(
     Rows gain quality figures before and after (before_*, after_*:
     penetration_m, contact_ratio, hand_object_gap_m, jitter_joints,
     foot_sliding_m, ...) and correct_status: corrected, no_contact (passed
-    through untouched) or diverged (input kept; correct_diverged says which
-    step and figure). Markers, joints and features are recomputed.
+    through untouched), diverged (input kept; correct_diverged says which
+    step and figure) or kept (input kept: the correction would have made
+    correct_kept's figures worse). Markers, joints and features are recomputed.
     """
     params = params_or_exit(params_path)
     limits = params.correct.hand_limits
@@ -79,9 +82,10 @@ def correct(
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]
     report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,
-              "rejected": writer.n_rejected, **{s: status.get(s, 0) for s in ("corrected", "no_contact", "diverged")},
+              "rejected": writer.n_rejected, **{s: status.get(s, 0) for s in ("corrected", "no_contact", "diverged", "kept")},
               "before": dataset_figures([prefixed(r, "before_") for r in index], frames),
               "after": dataset_figures([prefixed(r, "after_") for r in index], frames)}
     write_metrics(metrics or Path("metrics") / "correct" / f"{source}.json", report)
     print_counts(writer, detail=f"{status.get('corrected', 0)} corrected, {status.get('no_contact', 0)} without "
-                                f"contact, {status.get('diverged', 0)} diverged")
+                                f"contact, {status.get('diverged', 0)} diverged, {status.get('kept', 0)} kept as "
+                                "captured (correction would have made them worse)")

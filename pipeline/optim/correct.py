@@ -25,6 +25,23 @@ from pipeline.quality.surface import hand_joint_ids, layer_surface, quality_surf
 from schemas.optim import CorrectParams
 
 OBJECT_KEYS = ("object/rotation", "object/translation")
+JITTER_RATIO, JITTER_FLOOR = 1.1, 0.05  # object jitter may grow to ratio x its input + floor (m/s^2)
+
+
+def worse_figures(before: dict[str, float], after: dict[str, float],
+                  figures: tuple[str, ...] = ("penetration_m", "contact_ratio", "jitter_object")) -> list[str]:
+    """Which of ``figures`` (`clip_quality` names) ``after`` makes worse than ``before``:
+    penetration raised, contact ratio lowered, object jitter past ratio x input + floor;
+    each as ``"name before -> after"``."""
+    worse = {
+        "penetration_m": after["penetration_m"] > before["penetration_m"],
+        "contact_ratio": after["contact_ratio"] < before["contact_ratio"],
+        "jitter_object": after["jitter_object"] > JITTER_RATIO * before["jitter_object"] + JITTER_FLOOR,
+    }
+    unknown = set(figures) - set(worse)
+    if unknown:
+        raise ValueError(f"worse_figures: unknown figures {sorted(unknown)}, expected among {sorted(worse)}")
+    return [f"{name} {before[name]:.4g} -> {after[name]:.4g}" for name in figures if worse[name]]
 
 
 def _copy(frames: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -44,8 +61,9 @@ def correct_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
     smplx layer (`pipeline.body.models.body_layer`, SMPL-H or SMPL-X); object_assets: the
     object's assets (``sdf_*``, ``sample_points``); hand_limits: the hand step's
     range-of-motion prior (default: the file ``params.hand_limits``; neither: no prior).
-    Report keys: ``status`` (corrected | no_contact | diverged), ``diverged`` (the failing
-    step and figure, or ""), quality figures before and after (``before_*``, ``after_*``,
+    Report keys: ``status`` (corrected | no_contact | diverged | kept), ``diverged`` (the
+    failing step and figure, or ""), ``kept`` (the figures the correction would have made
+    worse, where ``params.keep_if_worse`` kept the clip as captured, or ""), quality figures before and after (``before_*``, ``after_*``,
     see `clip_quality`), the loss at the start and end of each step, ``hand_prior`` (where
     the limits came from, or "none"), ``device`` and ``seconds``.
     """
@@ -56,7 +74,7 @@ def correct_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
     ctx = prepare(frames, betas, layer, object_assets, params.device, params.threads)
     surface = quality_surface(layer)
     before = clip_quality(frames, betas, layer, object_assets)
-    report: dict = {"status": "corrected", "diverged": "", "device": str(ctx.device),
+    report: dict = {"status": "corrected", "diverged": "", "kept": "", "device": str(ctx.device),
                     "hand_prior": hand_limits.source if hand_limits is not None else "none",
                     **_prefixed(before, "before_")}
     if ctx.closest_distance(surface) > params.contact_release_m:
@@ -69,6 +87,11 @@ def correct_clip(frames: dict[str, np.ndarray], betas: np.ndarray, layer, object
                       **_prefixed(before, "after_"))
         return _copy(frames), report
     after = clip_quality(out, betas, layer, object_assets)
+    worse = worse_figures(before, after, tuple(params.keep_if_worse))
+    if worse:
+        report.update(status="kept", kept="; ".join(worse), seconds=time.perf_counter() - started,
+                      **_prefixed(before, "after_"))
+        return _copy(frames), report
     report.update(seconds=time.perf_counter() - started, **_prefixed(after, "after_"))
     return out, report
 

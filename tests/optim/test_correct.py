@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from pipeline.optim import CorrectParams, correct_clip
+from pipeline.optim.correct import worse_figures
 from pipeline.quality.posed import POSE_KEYS
 from tests.optim.scenes import marker_error, object_error, with_artifacts
 
@@ -16,6 +17,9 @@ ARTIFACTS = {
     "jitter": dict(pose_noise=0.02, transl_noise=0.005, object_noise=0.005),
     "flat hands": dict(flat_hands=True),
 }
+
+
+OPTIMISER_ONLY = CorrectParams(keep_if_worse=[])  # the optimisation's own result, never the kept input
 
 
 def _truth_error(frames, scene) -> tuple[float, float]:
@@ -32,7 +36,7 @@ def test_correction_figures_on_injected_artifacts(request, scene_name):
     print(f"\n{scene_name}: figure before -> after (clean truth); truth error markers / object (mm)")
     for name, artifact in ARTIFACTS.items():
         clip = with_artifacts(scene, **artifact)
-        out, r = correct_clip(clip.frames, scene.betas, scene.layer, scene.assets)
+        out, r = correct_clip(clip.frames, scene.betas, scene.layer, scene.assets, OPTIMISER_ONLY)
         m0, o0 = _truth_error(clip.frames, scene)
         m1, o1 = _truth_error(out, scene)
         print(f"  {name:11s} pen {r['before_penetration_m']:.4f}->{r['after_penetration_m']:.4f}  "
@@ -69,12 +73,36 @@ def test_correction_figures_on_injected_artifacts(request, scene_name):
 @pytest.mark.parametrize("scene_name", ["ball", "box"])
 def test_clean_clips_come_out_within_5_mm(request, scene_name):
     scene = request.getfixturevalue(scene_name)
-    out, r = correct_clip(scene.frames, scene.betas, scene.layer, scene.assets)
+    out, r = correct_clip(scene.frames, scene.betas, scene.layer, scene.assets, OPTIMISER_ONLY)
     moved, obj = marker_error(out, scene.frames, scene), object_error(out, scene.frames, scene)
     print(f"\nclean {scene_name}: markers moved {moved * 1000:.2f} mm, object {obj * 1000:.2f} mm, "
           f"penetration {r['after_penetration_m']:.4f} m, {r['seconds']:.1f} s")
     assert r["status"] == "corrected" and moved < 0.005 and obj < 0.005
     assert set(out) == set(POSE_KEYS) and all(v.dtype == np.float32 for v in out.values())
+
+
+def test_worse_figures_names_what_got_worse():
+    before = {"penetration_m": 0.010, "contact_ratio": 0.05, "jitter_object": 1.0}
+    assert worse_figures(before, dict(before)) == []
+    after = {"penetration_m": 0.011, "contact_ratio": 0.04, "jitter_object": 1.0 * 1.1 + 0.05 + 1e-6}
+    assert worse_figures(before, after) == ["penetration_m 0.01 -> 0.011", "contact_ratio 0.05 -> 0.04",
+                                            "jitter_object 1 -> 1.15"]
+    assert worse_figures(before, {**after, "jitter_object": 1.15 - 1e-6}, ("jitter_object",)) == []
+    with pytest.raises(ValueError, match="unknown figures"):
+        worse_figures(before, after, ("foot_sliding_m",))
+
+
+@pytest.mark.slow
+def test_a_correction_that_makes_a_guarded_figure_worse_keeps_the_clip(ball):
+    """Mending the ball's injected penetration lowers the contact ratio (penetrating vertices
+    count as touching): guarding contact_ratio keeps the captured clip, bit for bit."""
+    clip = with_artifacts(ball, **ARTIFACTS["penetration"])
+    out, r = correct_clip(clip.frames, ball.betas, ball.layer, ball.assets, CorrectParams(keep_if_worse=["contact_ratio"]))
+    print(f"\nkept: {r['kept']}")
+    assert r["status"] == "kept" and r["kept"].startswith("contact_ratio ") and r["diverged"] == ""
+    assert all(np.array_equal(out[k], clip.frames[k].astype(np.float32)) for k in POSE_KEYS)
+    assert all(r[f"after_{k}"] == r[f"before_{k}"] for k in ("penetration_m", "contact_ratio", "jitter_joints"))
+    assert r["body_loss_end"] < r["body_loss_start"]  # it did optimise; the result was refused
 
 
 def test_a_clip_without_contact_passes_through_untouched(box):

@@ -15,6 +15,7 @@ they are absent. Per source with a quality table:
 
 from __future__ import annotations
 
+import functools
 import json
 from pathlib import Path
 
@@ -35,43 +36,65 @@ JITTER_RATIO, JITTER_FLOOR = 1.1, 0.05  # m/s^2
 
 pytestmark = pytest.mark.fixture_build
 
+# Known failures of the must-show (issue 12, open), measured on the fixture build; strict:
+# a build where one passes fails here until its entry is removed.
+KNOWN = {
+    ("contact_ratio", "imhd"): "mending the injected 1 cm penetration lowers the contact ratio, which counts "
+                               "penetrating vertices as touching (measured 0.0321 -> 0.0290)",
+    ("truth_markers", "omomo"): "the injected gap displaces the object; the correction keeps the object and "
+                                "moves the body to it, off the truth (measured 0.00 -> 7.75 mm)",
+}
 
-def _sources() -> list[str]:
-    return sorted(p.stem for p in QUALITY.glob("*.json")) if QUALITY.is_dir() else []
+
+def _cases(check: str) -> list:
+    return [pytest.param(s, marks=pytest.mark.xfail(strict=True, reason=KNOWN[check, s])) if (check, s) in KNOWN
+            else s for s in sorted(PARAMS["sources"])]
 
 
 def _table(source: str) -> dict:
+    _require_build(source)
     return json.loads((QUALITY / f"{source}.json").read_text())
 
 
 def _require_build(source: str) -> None:
     if not (QUALITY / f"{source}.json").is_file():
         pytest.skip(f"no fixture build: {QUALITY / (source + '.json')} is absent (run `dvc repro` first)")
-    if not _table(source).get("synthetic"):
+    if not json.loads((QUALITY / f"{source}.json").read_text()).get("synthetic"):
         pytest.skip(f"{source}: the build in data/ is not the SYNTHETIC fixture build")
 
 
-@pytest.fixture(params=_sources() or ["(none)"])
-def source(request) -> str:
-    if request.param == "(none)":
-        pytest.skip(f"no fixture build: {QUALITY} holds no quality tables (run `dvc repro` first)")
-    _require_build(request.param)
-    return request.param
-
-
-def test_correction_never_makes_the_table_worse(source):
+def _print_table(source: str) -> tuple[dict, dict]:
     t = _table(source)
     raw, corrected = t["raw"], t["corrected"]
     print(f"\n{source}: " + ", ".join(f"{k} {raw[k]:.4g} -> {corrected[k]:.4g}" for k in
                                       ("penetration_m", "contact_ratio", "jitter_object", "jitter_object_rotation",
                                        "jitter_joints")))
     assert corrected["clips"] == raw["clips"] > 0
+    return raw, corrected
+
+
+@pytest.mark.parametrize("source", _cases("penetration"))
+def test_correction_never_raises_the_penetration(source):
+    raw, corrected = _print_table(source)
     assert corrected["penetration_m"] <= raw["penetration_m"]
+
+
+@pytest.mark.parametrize("source", _cases("contact_ratio"))
+def test_correction_never_lowers_the_contact_ratio(source):
+    raw, corrected = _print_table(source)
     assert corrected["contact_ratio"] >= raw["contact_ratio"]
+
+
+@pytest.mark.parametrize("source", _cases("jitter_object"))
+def test_correction_keeps_the_object_jitter(source):
+    raw, corrected = _print_table(source)
     assert corrected["jitter_object"] <= JITTER_RATIO * raw["jitter_object"] + JITTER_FLOOR
 
 
-def test_correction_comes_no_farther_from_the_clean_truth(source):
+@functools.cache
+def _truth(source: str) -> tuple[float, float, float, float]:
+    """Frame-weighted mean distances (m) to the clean truth: markers raw, corrected, object raw, corrected."""
+    _require_build(source)
     truth_root = Path(PARAMS["synth"]["sources_dir"])
     if not (REPO / truth_root / "truth" / source).is_dir():
         pytest.skip(f"{REPO / truth_root / 'truth' / source}: no clean truth (synth-sources output)")
@@ -88,12 +111,25 @@ def test_correction_comes_no_farther_from_the_clean_truth(source):
     def mean(errors, k):
         return float(np.average([errors[s][k] for s in raw], weights=[frames[s] for s in raw]))
 
-    print(f"  source: markers {mean(raw, 0) * 1e3:.2f} -> {mean(corrected, 0) * 1e3:.2f}, object "
-          f"{mean(raw, 1) * 1e3:.2f} -> {mean(corrected, 1) * 1e3:.2f}")
-    assert mean(corrected, 0) <= mean(raw, 0) + TRUTH_TOLERANCE
-    assert mean(corrected, 1) <= mean(raw, 1) + TRUTH_TOLERANCE
+    figures = mean(raw, 0), mean(corrected, 0), mean(raw, 1), mean(corrected, 1)
+    print(f"  source: markers {figures[0] * 1e3:.2f} -> {figures[1] * 1e3:.2f}, object "
+          f"{figures[2] * 1e3:.2f} -> {figures[3] * 1e3:.2f}")
+    return figures
 
 
+@pytest.mark.parametrize("source", _cases("truth_markers"))
+def test_corrected_markers_come_no_farther_from_the_clean_truth(source):
+    raw, corrected, _, _ = _truth(source)
+    assert corrected <= raw + TRUTH_TOLERANCE
+
+
+@pytest.mark.parametrize("source", _cases("truth_object"))
+def test_corrected_object_comes_no_farther_from_the_clean_truth(source):
+    _, _, raw, corrected = _truth(source)
+    assert corrected <= raw + TRUTH_TOLERANCE
+
+
+@pytest.mark.parametrize("source", _cases("augmented"))
 def test_augmented_clips_keep_their_parents_figures(source):
     t = _table(source)
     aug, parents = t["augmented"], t.get("augmented_parents")

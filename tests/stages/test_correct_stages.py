@@ -140,8 +140,13 @@ def test_corrected_rows_carry_status_quality_and_recomputed_markers(build, tmp_p
     print(f"\n{SOURCE}: correct_status {[r['correct_status'] for r in rows]}")
     for r in rows:
         assert r["origin"] == "mocap" and r["parent_id"] is None
-        assert r["correct_status"] in ("corrected", "no_contact", "diverged")
+        assert r["correct_status"] in ("corrected", "no_contact", "diverged", "kept")
         assert (r["correct_diverged"] != "") == (r["correct_status"] == "diverged")
+        assert (r["correct_kept"] != "") == (r["correct_status"] == "kept")
+        if r["correct_status"] == "kept":  # the captured clip, its figures unchanged
+            assert r["after_penetration_m"] == r["before_penetration_m"]
+        else:
+            assert r["after_penetration_m"] <= r["before_penetration_m"]  # correct.keep_if_worse
         assert all(isinstance(r[f"{w}_{k}"], float) for w in ("before", "after") for k in TABLE[:-1])
         print(f"  {r['seq_id']}: penetration {r['before_penetration_m']:.4f} -> {r['after_penetration_m']:.4f} m, "
               f"contact ratio {r['before_contact_ratio']:.4f} -> {r['after_contact_ratio']:.4f}, jitter "
