@@ -1,13 +1,13 @@
 """Shared fixtures. Tests build their own data or read the fixture build of this checkout
-(`repo_build`); nothing comes from the network."""
+(`fixture_build`); nothing comes from the network."""
 
 from __future__ import annotations
 
-import functools
 import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -19,7 +19,7 @@ REQUIRE_BUILD = "INTERACT_REQUIRE_BUILD"  # set (CI, after `dvc repro`): a fixtu
 # Session fixtures that build many stages for several modules: their tests share one xdist
 # worker, so that `pytest -n auto --dist loadgroup` builds each once. Every other test is
 # grouped by its module (a module's fixtures are built once, too).
-GROUPED_FIXTURES = ("clean_build",)
+GROUPED_FIXTURES = ("fixture_build", "clean_build")
 
 
 if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per xdist worker: -n auto fills the cores
@@ -28,25 +28,46 @@ if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per xdist worker: 
     torch.set_num_threads(1)
 
 
-@functools.cache
-def repo_build(*stages: str) -> Path | None:
-    """This checkout when its SYNTHETIC fixture build (`dvc repro` with the default params)
-    holds ``stages`` (DVC stage names, e.g. ``markers@grab``) up to date with everything
-    upstream of them (`dvc status --with-deps`); None otherwise (no build, a stale one, or
-    the real dataset). Tests that start from built shards copy them from here instead of
-    building their own."""
+BUILD_LOG = REPO / ".fixture-build.log"
+_build_seconds: list[float] = []
+
+
+@pytest.fixture(scope="session")
+def fixture_build() -> Path:
+    """This checkout, with its SYNTHETIC fixture build (data/, metrics/) made by the
+    README's main job, `dvc repro` with the default params, the first time a test asks for
+    it: DVC rebuilds only what is out of date, so on a built checkout it costs a status
+    check. Its output goes to .fixture-build.log. Skips where params.yaml builds the real
+    dataset (the tests never run a real build)."""
     params = yaml.safe_load((REPO / "params.yaml").read_text())
-    dvc = shutil.which("dvc", path=str(Path(sys.executable).parent)) or shutil.which("dvc")
-    if not params.get("synthetic") or dvc is None or not (REPO / params["data_dir"]).is_dir():
-        return None
-    res = subprocess.run([dvc, "status", "--with-deps", *stages], cwd=REPO, capture_output=True, text=True)
-    return REPO if res.returncode == 0 and "up to date" in res.stdout else None
+    if not params.get("synthetic"):
+        pytest.skip("params.yaml has synthetic: false (a real build); the fixture-build tests need the default params")
+    bin_dir = Path(sys.executable).parent
+    dvc = shutil.which("dvc", path=str(bin_dir)) or shutil.which("dvc")
+    if dvc is None:
+        pytest.fail("the fixture build needs DVC: install the project with `pip install -e '.[dev,synth]'`")
+    started = time.perf_counter()
+    with BUILD_LOG.open("w") as log:
+        env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
+        rc = subprocess.run([dvc, "repro"], cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
+    _build_seconds.append(time.perf_counter() - started)
+    if rc != 0:
+        pytest.fail(f"the fixture build `dvc repro` failed (exit {rc}); the end of {BUILD_LOG}:\n"
+                    + BUILD_LOG.read_text()[-6000:])
+    return REPO
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _build_seconds:
+        terminalreporter.write_line(f"fixture build (`dvc repro`, log in {BUILD_LOG.name}): {_build_seconds[0]:.0f} s")
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
         groups = [name for name in GROUPED_FIXTURES if name in getattr(item, "fixturenames", ())]
         item.add_marker(pytest.mark.xdist_group(groups[0] if groups else item.nodeid.split("::")[0]))
+    # the fixture build first: its worker runs `dvc repro` while the others take the rest
+    items.sort(key=lambda item: "fixture_build" not in getattr(item, "fixturenames", ()))
 
 
 @pytest.hookimpl(wrapper=True)

@@ -1,8 +1,8 @@
 """The correction never makes the fixture build worse (reads the fixture `dvc repro`'s output).
 
 Marked fixture_build: it reads data/ and metrics/quality/*.json of this checkout as the
-built-in SYNTHETIC build leaves them (`dvc repro` with the default params), and skips when
-they are absent. Per source with a quality table:
+built-in SYNTHETIC build leaves them (`dvc repro` with the default params; the
+`fixture_build` fixture runs it). Per source with a quality table:
 
 - corrected penetration <= raw, contact ratio >= raw, object jitter <= 1.1 x raw +
   0.05 m/s^2 (the table `dvc metrics show` prints);
@@ -34,7 +34,7 @@ AUGMENT_PENETRATION_M = 0.005  # m above the parents' (the filter's own bound pe
 AUGMENT_CONTACT_SHARE = 0.8  # of the parents' contact ratio
 JITTER_RATIO, JITTER_FLOOR = 1.1, 0.05  # m/s^2
 
-pytestmark = pytest.mark.fixture_build
+pytestmark = [pytest.mark.fixture_build, pytest.mark.slow, pytest.mark.usefixtures("fixture_build")]
 
 # Known failures of the must-show (issue 12, open), measured on the fixture build; strict:
 # a build where one passes fails here until its entry is removed.

@@ -1,8 +1,7 @@
 """correct@S -> augment@S -> filter@S through the real CLI on a SYNTHETIC fixture build.
 
 One source (GRAB: SMPL-X with per-subject templates), artifacts on, the published
-pipeline up to markers (copied from the checkout's fixture build when that is up to date,
-else built here), then the three stages with few iterations (set below): the test is
+pipeline up to markers (copied from the checkout's fixture build, `fixture_build`), then the three stages with few iterations (set below): the test is
 about the wiring, counts, columns and metrics; the optimisation's own figures at the
 published iterations are asserted in tests/optim.
 """
@@ -21,7 +20,6 @@ import yaml
 
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.store import StageReader
-from tests.conftest import repo_build
 from tests.stages.conftest import REPO, interact, write_params
 
 SOURCE = "grab"
@@ -66,25 +64,18 @@ def _variant(base, name, **sections):
 
 
 @pytest.fixture(scope="module")
-def optim_build(tmp_path_factory):
-    """The fixture build up to filter, plus a planted bad augmentation run beside it. Its
-    align and markers shards are the checkout's fixture build (copied) when that is up to
-    date (`repo_build`, as in CI after `dvc repro`), else built here."""
+def optim_build(tmp_path_factory, fixture_build):
+    """The checkout's fixture build's align and markers shards (copied), hand-limits,
+    correct, augment and filter run here with few iterations, plus a planted bad
+    augmentation run beside it."""
     folder = tmp_path_factory.mktemp("optim-build")
     params = _params(folder, **FAST)
-    shared = repo_build(f"markers@{SOURCE}")
-    if shared is None:
-        steps = [("synth-bodies",), ("synth-sources",), ("ingest", "--source", SOURCE), ("resample", "--source", SOURCE),
-                 ("align", "--source", SOURCE), ("markers", "--source", SOURCE)]
-    else:
-        built = yaml.safe_load((shared / "params.yaml").read_text())
-        for stage in ("align", "markers"):
-            shutil.copytree(shared / built["data_dir"] / stage / SOURCE, folder / "data" / stage / SOURCE)
-        params = _variant(params, params.name, body_models={"root": str(shared / built["body_models"]["root"])},
-                          markers={"sets": built["markers"]["sets"]})
-        steps = []
-    print(f"\nalign + markers: {'copied from ' + str(shared) if shared else 'built here'}")
-    for step in [*steps, ("hand-limits",), ("correct", "--source", SOURCE), ("augment", "--source", SOURCE),
+    built = yaml.safe_load((fixture_build / "params.yaml").read_text())
+    for stage in ("align", "markers"):
+        shutil.copytree(fixture_build / built["data_dir"] / stage / SOURCE, folder / "data" / stage / SOURCE)
+    params = _variant(params, params.name, body_models={"root": str(fixture_build / built["body_models"]["root"])},
+                      markers={"sets": built["markers"]["sets"]})
+    for step in [("hand-limits",), ("correct", "--source", SOURCE), ("augment", "--source", SOURCE),
                  ("filter", "--source", SOURCE)]:
         _run(*step, "-p", str(params), cwd=folder)
     # planted: offsets far beyond what the arms reach, few iterations

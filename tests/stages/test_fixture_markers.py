@@ -97,8 +97,9 @@ def _fixture_params():
 
 
 @pytest.mark.fixture_build
+@pytest.mark.slow
 @pytest.mark.parametrize("source", sorted(load_params(REPO / "params.yaml").sources))
-def test_joint_markers_near_their_joints_on_the_fixture_build(source):
+def test_joint_markers_near_their_joints_on_the_fixture_build(fixture_build, source):
     """Every frame of data/markers/<source>/: the stage's markers against the joints of the
     clip's own body model (smplx's full forward pass, subject template included)."""
     params, root, data = _fixture_params()
