@@ -41,8 +41,9 @@ class ExecutorParams(_Section):
     kind: Literal["serial", "process", "ray"] = "process"
     """serial: in the stage process; process: local process pool; ray: a Ray cluster."""
     start_method: Literal["auto", "fork", "spawn", "forkserver"] = "auto"
-    """Process pool start method; auto: fork (fast start) unless CUDA is initialised in the
-    stage process or the platform lacks fork, then spawn."""
+    """Process pool start method; auto: fork (fast start; the workers run torch on one
+    thread) unless CUDA is initialised in the stage process, correct/augment ask for more
+    than one thread per worker, or the platform lacks fork; then spawn."""
     workers: int = Field(2, ge=1, le=4096)
     """Parallel workers (processes, or Ray CPUs)."""
     address: str | None = None

@@ -51,8 +51,9 @@ def fail(message: str, code: int = 1) -> NoReturn:
 
 def executor_from(params: Params) -> Executor:
     ex = params.executor
+    threads = max(params.correct.threads or 1, params.augment.threads or 1)  # torch threads per worker
     try:
-        return make_executor(ex.kind, ex.workers, ex.progress, ex.address, ex.start_method)
+        return make_executor(ex.kind, ex.workers, ex.progress, ex.address, ex.start_method, threads)
     except ExecutorUnavailable as err:  # e.g. kind ray without ray installed: a set-up error
         fail(str(err))
 

@@ -124,37 +124,50 @@ def _watch_parent(parent_pid: int) -> None:
     os._exit(1)
 
 
-def start_method(asked: str = "auto") -> str:
+def start_method(asked: str = "auto", worker_threads: int = 1) -> str:
     """The multiprocessing start method of a local pool. ``auto``: fork where the platform
-    has it and this process has not initialised CUDA (a forked worker starts in
-    milliseconds; a spawned one re-imports torch and the stage, seconds per worker and
-    stage), else spawn. zarr and torch's CPU thread pools reset themselves in a forked
-    child; CUDA does not, hence spawn once it is initialised here."""
+    has it, this process has not initialised CUDA and the workers run torch on one thread
+    (``worker_threads``), else spawn. A forked worker starts in milliseconds; a spawned one
+    re-imports torch and the stage, seconds per worker and stage. zarr resets itself in a
+    forked child; CUDA does not, nor does the OpenMP pool behind torch's CPU threads, which
+    deadlocks a child that enters a parallel region after the parent has used one (hence
+    `fork_worker_init` runs a forked worker's torch on one thread)."""
     if asked != "auto":
         return asked
-    if "fork" not in mp.get_all_start_methods():
+    if "fork" not in mp.get_all_start_methods() or worker_threads > 1:
         return "spawn"
     torch = sys.modules.get("torch")
     cuda_ready = torch is not None and torch.cuda.is_initialized()
     return "spawn" if cuda_ready else "fork"
 
 
+def fork_worker_init(parent_pid: int) -> None:
+    """Initializer of a forked pool worker: `exit_with_parent`, and torch on one thread (its
+    OpenMP pool does not survive the fork)."""
+    exit_with_parent(parent_pid)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+
+
 class ProcessExecutor(Executor):
     """A local pool of ``workers`` processes (`start_method`); the workers exit with the
     stage process (`exit_with_parent`)."""
 
-    def __init__(self, workers: int = 2, progress: bool = True, method: str = "auto"):
-        self.workers, self.progress, self.method = workers, progress, method
+    def __init__(self, workers: int = 2, progress: bool = True, method: str = "auto", worker_threads: int = 1):
+        self.workers, self.progress, self.method, self.worker_threads = workers, progress, method, worker_threads
 
     def map(self, fn: Callable, items: Sequence, desc: str = "working") -> Iterator[Outcome]:
         if len(items) <= 1 or self.workers <= 1:
             yield from SerialExecutor(self.progress).map(fn, items, desc)
             return
-        ctx = mp.get_context(start_method(self.method))
+        method = start_method(self.method, self.worker_threads)
+        ctx = mp.get_context(method)
         bar = None
         try:
             with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=ctx,
-                                     initializer=exit_with_parent, initargs=(os.getpid(),)) as pool:
+                                     initializer=fork_worker_init if method == "fork" else exit_with_parent,
+                                     initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_call, fn, item) for item in items]
                 bar = self._bar(len(items), desc)  # its refresh thread after the workers forked
                 for future in futures:
@@ -205,11 +218,11 @@ class RayExecutor(Executor):
 
 
 def make_executor(kind: str = "process", workers: int = 2, progress: bool = True,
-                  address: str | None = None, start_method: str = "auto") -> Executor:
+                  address: str | None = None, start_method: str = "auto", worker_threads: int = 1) -> Executor:
     if kind == "serial":
         return SerialExecutor(progress)
     if kind == "process":
-        return ProcessExecutor(workers, progress, start_method)
+        return ProcessExecutor(workers, progress, start_method, worker_threads)
     if kind == "ray":
         return RayExecutor(address, workers, progress)
     raise ValueError(f"executor.kind={kind!r}: expected one of serial, process, ray")

@@ -1,11 +1,17 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pipeline.exec import make_executor
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _square_array(n: int) -> np.ndarray:
@@ -108,3 +114,25 @@ def test_ray_without_ray_names_the_package_and_the_extra():
     with pytest.raises(ExecutorUnavailable) as err:
         make_executor("ray", workers=2, progress=False)
     assert "'ray' is not installed" in str(err.value) and "pip install -e '.[ray]'" in str(err.value)
+
+
+OPENMP_SCRIPT = """
+import sys, torch
+from pipeline.exec.executors import ProcessExecutor
+torch.set_num_threads(2)
+a = torch.rand(3000, 3); torch.cdist(a, a)  # the stage process's OpenMP pool, before the fork
+def work(n):
+    x = torch.rand(n, 3)
+    return float(torch.cdist(x, x).sum())
+outcomes = list(ProcessExecutor(2, progress=False, method=sys.argv[1]).map(work, [2000, 2100, 2200]))
+print("ok" if all(o.ok for o in outcomes) else [o.error for o in outcomes])
+"""
+
+
+def test_forked_workers_use_torch_after_the_stage_process_has(tmp_path):
+    """ingest@intercap hung: the stage process ran a parallel torch op, then its forked
+    workers entered OpenMP regions whose thread pool had not survived the fork (libgomp
+    deadlock). Forked workers now run torch on one thread."""
+    res = subprocess.run([sys.executable, "-c", OPENMP_SCRIPT, "auto"], capture_output=True, text=True, timeout=120,
+                         cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
