@@ -73,7 +73,8 @@ def pytest_collection_modifyitems(config, items):
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_makereport(item, call):
     report = yield
-    if report.skipped and os.environ.get(REQUIRE_BUILD) and item.get_closest_marker("fixture_build"):
+    skipped = report.skipped and not hasattr(report, "wasxfail")  # an expected failure is no skip
+    if skipped and os.environ.get(REQUIRE_BUILD) and item.get_closest_marker("fixture_build"):
         report.outcome = "failed"
         report.longrepr = f"{REQUIRE_BUILD} is set, but this fixture_build test skipped: {report.longrepr}"
     return report

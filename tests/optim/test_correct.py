@@ -137,5 +137,5 @@ def test_smplh_clips_are_corrected_too(box_smplh):
 @pytest.mark.skipif(torch.cuda.is_available(), reason="a GPU is present: cuda runs")
 def test_asking_for_cuda_without_a_gpu_runs_on_the_cpu(box):
     _, r = correct_clip(box.frames, box.betas, box.layer, box.assets,
-                        CorrectParams(device="cuda", body_iterations=2, hand_iterations=2))
+                        CorrectParams(device="cuda", body_iterations=2, hand_iterations=2, keep_if_worse=[]))
     assert r["device"] == "cpu" and r["status"] == "corrected"
