@@ -51,6 +51,8 @@ def fixture_build() -> Path:
         env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
         rc = subprocess.run([dvc, "repro"], cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
     _build_seconds.append(time.perf_counter() - started)
+    with BUILD_LOG.open("a") as log:  # the last line, for CI (an xdist worker's summary is not printed)
+        log.write(f"fixture build (`dvc repro`): {_build_seconds[-1]:.0f} s, exit {rc}\n")
     if rc != 0:
         pytest.fail(f"the fixture build `dvc repro` failed (exit {rc}); the end of {BUILD_LOG}:\n"
                     + BUILD_LOG.read_text()[-6000:])
