@@ -24,7 +24,7 @@ from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import body_layer
 from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
-from tests.stages.test_align_truth import match_truth, native_frames, shared_vertices, yaw_fit
+from tests.stages.test_align_truth import match_truth, shared_vertices, truth_window, yaw_fit
 
 
 @dataclass(frozen=True)
@@ -74,11 +74,7 @@ def truth_clips(raw_dir: Path, sources_dir: Path, bodies: Path, marker_sets: dic
         if base is None:
             continue
         t_row = truth.row(base)
-        start_s = row["time_origin"] - origin[base] + row["source_frames"][0] / row["source_fps"]
-        offset = round(start_s * 30.0) + row["clip_start"]
-        n = min(row["n_frames"], t_row["n_frames"] - offset)
-        kept = native_frames(written_by_id[base], row["source_fps"])
-        sel = np.array([i for i in range(max(n, 0)) if offset + i in kept], dtype=np.int64)
+        offset, sel = truth_window(row, t_row, origin[base], written_by_id[base])
         if sel.size < 3:
             continue
         t = {k: v[offset + sel] for k, v in truth.frames(base).items()}

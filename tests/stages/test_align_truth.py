@@ -56,6 +56,17 @@ def shared_vertices(a: np.ndarray, b: np.ndarray, tol: float = 1e-4) -> tuple[np
     return ia, nn[ia]
 
 
+def truth_window(row: dict, truth_row: dict, origin: float, written: dict) -> tuple[int, np.ndarray]:
+    """(first truth frame of the clip ``row``, the clip's frames (K,) that fall on a native
+    frame the fixture writer kept): the clip's start in the truth clip ``truth_row``
+    (30 fps, time origin ``origin``), ``written`` its SYNTHETIC.json entry."""
+    start_s = row["time_origin"] - origin + row["source_frames"][0] / row["source_fps"]
+    offset = round(start_s * 30.0) + row["clip_start"]
+    n = min(row["n_frames"], truth_row["n_frames"] - offset)
+    kept = native_frames(written, row["source_fps"])
+    return offset, np.array([i for i in range(max(n, 0)) if offset + i in kept], dtype=np.int64)
+
+
 def match_truth(truth, rows: dict[str, dict]) -> tuple[dict[str, str | None], dict[str, float]]:
     """(clip id -> the truth clip it was cut from, or None; truth clip -> its time origin).
 
@@ -96,13 +107,7 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         if base is None:
             continue
         t_row = truth.row(base)
-        start_s = row["time_origin"] - origin[base] + row["source_frames"][0] / row["source_fps"]
-        offset = round(start_s * 30.0) + row["clip_start"]
-        n = min(row["n_frames"], t_row["n_frames"] - offset)
-        if n <= 0:
-            continue
-        kept = native_frames(written_by_id[base], row["source_fps"])
-        sel = np.array([i for i in range(n) if offset + i in kept])
+        offset, sel = truth_window(row, t_row, origin[base], written_by_id[base])
         if sel.size == 0:
             continue
         a = {k: v[sel] for k, v in aligned.frames(clip_id).items()}
