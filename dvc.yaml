@@ -205,6 +205,7 @@ stages:
         - pipeline/io
         - pipeline/motion/__init__.py
         - pipeline/motion/align.py
+        - pipeline/motion/align_config.py
         - pipeline/motion/canonical.py
         - pipeline/motion/clips.py
         - pipeline/motion/ground.py

@@ -11,6 +11,7 @@ segments of ``sources.<source>.annotations`` where a file names the sequence, el
 from __future__ import annotations
 
 from collections import defaultdict
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from pipeline.exec.stage_loop import (
 )
 from pipeline.features.clip import body_shape, clip_layer
 from pipeline.motion.align import GroundCandidates, align_sequence, ground_candidates, setup_plane
+from pipeline.motion.align_config import AlignConfig, SetupGround
 from pipeline.motion.clips import annotated_cuts, even_cuts, official_clip_name
 from pipeline.store import StageReader, StageRefused
 from pipeline.text.annotations import read_path
@@ -55,7 +57,7 @@ def _sequence(task: SequenceTask):
     """(row, frames, statics, layer, betas, object template) of the task's sequence."""
     row, frames, statics = load_sequence(task)
     num_betas, key = body_shape(row, _static_keys(task.in_dir))
-    layer = _layer(task.config["body_models_root"], row["body_model"], row["gender"], num_betas, key, task.in_dir)
+    layer = _layer(task.config.body_models_root, row["body_model"], row["gender"], num_betas, key, task.in_dir)
     obj = open_reader(task.in_dir).objects().get(row["object"], {}).get("vertices")
     return row, frames, statics, layer, statics["betas"][: layer.num_betas], obj
 
@@ -67,30 +69,31 @@ def setup_key(row: dict) -> str:
 
 
 def ground_worker(task: SequenceTask) -> GroundCandidates:
-    cfg = task.config
+    cfg = task.config.section
     row, frames, _, layer, betas, obj = _sequence(task)
     return ground_candidates(frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
-                             cfg["ground_sample_frames"], cfg["ground_contact_band"], cfg["ground_inlier"],
+                             cfg.ground_sample_frames, cfg.ground_contact_band, cfg.ground_inlier,
                              row["fps"], row.get("source_fps"))
 
 
 def align_worker(task: SequenceTask) -> SequenceResult:
-    cfg = task.config
+    config: AlignConfig = task.config
+    cfg = config.section
     row, frames, statics, layer, betas, obj = _sequence(task)
     # a row the source's own calibration levelled (CHAIRS metas.json) takes no estimated tilt
-    ground = cfg["ground"].get(setup_key(row)) if cfg["level_ground"] and not row.get("levelled") else None
+    ground = config.grounds.get(setup_key(row)) if config.level_ground and not row.get("levelled") else None
     aligned, how = align_sequence(
         frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
-        None if ground is None else np.asarray(ground["normal"]), cfg["ground_frames"],
+        None if ground is None else ground.normal, cfg.ground_frames,
     )
-    result = SequenceResult(rejects=list(cfg["annotation_issues"].get(task.seq_id, [])))
-    segments = cfg["segments"].get(task.seq_id, [])
+    result = SequenceResult(rejects=list(config.annotation_issues.get(task.seq_id, [])))
+    segments = config.segments.get(task.seq_id, [])
     cuts = annotated_cuts(segments, row["n_frames"], row["fps"]) if segments else \
-        [(a, b, "") for a, b in even_cuts(row["n_frames"], cfg["clip_max_frames"], cfg["clip_target_frames"])]
+        [(a, b, "") for a, b in even_cuts(row["n_frames"], cfg.clip_max_frames, cfg.clip_target_frames)]
     starts = [a for a, _, _ in cuts]
     for a, b, segment in cuts:
         clip_id = f"{task.seq_id}_{a}" if starts.count(a) == 1 else f"{task.seq_id}_{a}_{b}"
-        if b - a < cfg["min_clip_frames"]:
+        if b - a < cfg.min_clip_frames:
             what = f"segment {segment}" if segment else "clip"
             result.rejects.append((clip_id, f"{what} of {b - a} frames is shorter than align.min_clip_frames"))
             continue
@@ -102,13 +105,13 @@ def align_worker(task: SequenceTask) -> SequenceResult:
                     "official_name": official_clip_name(task.seq_id.split("/", 1)[-1], a, row["source"]),
                     "tilt_deg": how.tilt_deg, "ground_offset": how.ground_offset,
                     "ground_setup": setup_key(row) if ground is not None else "",
-                    "ground_sequences": int(ground["sequences"]) if ground is not None else 0,
-                    "ground_determined": bool(ground["determined"]) if ground is not None else False}
+                    "ground_sequences": ground.sequences if ground is not None else 0,
+                    "ground_determined": bool(ground.plane.determined) if ground is not None else False}
         result.outputs.append((clip_row, clip, statics))
     return result
 
 
-def setup_planes(reader: StageReader, in_dir: Path, params, config: dict) -> dict[str, dict]:
+def setup_planes(reader: StageReader, in_dir: Path, params, config: AlignConfig) -> dict[str, SetupGround]:
     """First pass: one ground plane per camera set-up of ``reader``'s sequences.
 
     A sequence whose candidates fail here is left out of its set-up's pool; the second
@@ -121,9 +124,8 @@ def setup_planes(reader: StageReader, in_dir: Path, params, config: dict) -> dic
             pools[setup_key(reader.row(outcome.item.seq_id))].append(outcome.value)
     planes = {}
     for key in sorted(pools):
-        plane = setup_plane(pools[key], config["ground_contact_band"], config["ground_inlier"])
-        planes[key] = {"normal": plane.normal.tolist(), "determined": plane.determined,
-                       "sequences": len(pools[key])}
+        plane = setup_plane(pools[key], config.section.ground_contact_band, config.section.ground_inlier)
+        planes[key] = SetupGround(plane, len(pools[key]))
         note = "" if plane.determined else " (undetermined: contacts along a line; not levelled)"
         console.print(f"align: set-up {key}: {len(pools[key])} sequences, {plane.n_inliers} contacts, "
                       f"tilt {plane.tilt_deg():.3f} deg{note}", highlight=False)
@@ -165,28 +167,21 @@ def align(
     """Rotate to y-up, level camera frames by one ground plane per camera set-up, put the
     ground at y = 0, cut into clips (at sources.<source>.annotations segments, else evenly)."""
     params = params_or_exit(params_path)
-    cfg = params.align
     in_dir = Path(in_dir or stage_dir(params, "resample", source))
     out = Path(out_dir or stage_dir(params, "align", source))
     check_output(out, "align", source, inputs=[in_dir], force=force)  # before the ground-plane pass
-    config = dict(
-        body_models_root=str(params.body_models.root),
-        level_ground=source in cfg.tilt_correction, ground_frames=cfg.ground_frames,
-        ground_sample_frames=cfg.ground_sample_frames, ground_contact_band=cfg.ground_contact_band,
-        ground_inlier=cfg.ground_inlier,
-        clip_max_frames=cfg.clip_max_frames, clip_target_frames=cfg.clip_target_frames,
-        min_clip_frames=cfg.min_clip_frames, ground={}, segments={}, annotation_issues={},
-    )
+    config = AlignConfig(params.align, str(params.body_models.root), source in params.align.tilt_correction)
     try:
         reader = StageReader(in_dir, source=source)
-        if config["level_ground"]:
-            config["ground"] = setup_planes(reader, in_dir, params, config)
+        if config.level_ground:
+            config = replace(config, grounds=setup_planes(reader, in_dir, params, config))
         annotations = params.sources[source].annotations if source in params.sources else None
         if annotations is not None:
-            config["segments"], config["annotation_issues"], files = sequence_segments(reader, Path(annotations))
+            segments, issues, files = sequence_segments(reader, Path(annotations))
+            config = replace(config, segments=segments, annotation_issues=issues)
             console.print(f"align {source}: {files} annotation files name a sequence; "
-                          f"{sum(map(len, config['segments'].values()))} segments, "
-                          f"{sum(map(len, config['annotation_issues'].values()))} lines skipped", highlight=False)
+                          f"{sum(map(len, segments.values()))} segments, "
+                          f"{sum(map(len, issues.values()))} lines skipped", highlight=False)
         writer = run_sequence_stage(
             stage="align", source=source, in_dir=in_dir, out_dir=out,
             worker=align_worker, executor=executor_from(params), config=config,

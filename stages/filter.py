@@ -42,7 +42,8 @@ def clip_report(row: dict) -> dict:
 
 def filter_worker(task: SequenceTask) -> SequenceResult:
     row, frames, statics = load_sequence(task)
-    reason = filter_clip(frames, clip_report(row), FilterParams.model_validate(task.config))
+    params: FilterParams = task.config
+    reason = filter_clip(frames, clip_report(row), params)
     if reason is not None:
         return SequenceResult(rejects=[(task.seq_id, reason)])
     return SequenceResult(outputs=[(row, frames, statics)])
@@ -124,7 +125,7 @@ def filter_stage(
     check_output(out, "filter", source, inputs=[src], force=force)  # before judging captured clips
     try:
         writer = run_sequence_stage(stage="filter", source=source, in_dir=src, out_dir=out, worker=filter_worker,
-                                    executor=executor_from(params), config=params.filter.model_dump(mode="json"),
+                                    executor=executor_from(params), config=params.filter,
                                     on_error=params.on_error, skip=dropped_with_parents(source_reader, params.filter),
                                     force=force)
     except (StageFailed, StageRefused) as err:
