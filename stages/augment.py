@@ -53,7 +53,7 @@ def augment_worker(task: SequenceTask) -> SequenceResult:
     result = SequenceResult(outputs=[(row, frames, statics)])
     if row.get("origin", "mocap") != "mocap":
         return result  # only captured clips are augmented
-    params = AugmentParams.model_validate(cfg["augment"])
+    params: AugmentParams = cfg["augment"]
     inherited = {k: v for k, v in row.items() if not k.startswith(CAPTURED_ONLY) or k in INHERITED}
     for k in range(params.n_variants):
         poses, report = augment_clip(pose_frames(frames), betas, layer, assets, params,
@@ -90,7 +90,7 @@ def augment(
     note_device("augment", params.augment.device)
     try:
         writer, index = run_clip_stage(params, "augment", source, src, out, augment_worker,
-                                       {"augment": params.augment.model_dump(mode="json"), "seed": params.seed},
+                                       {"augment": params.augment, "seed": params.seed},
                                        executor_from(params), force)
     except (FileNotFoundError, StageFailed, StageRefused) as err:
         fail(str(err))

@@ -32,8 +32,8 @@ from stages.common import (
 
 def correct_worker(task: SequenceTask) -> SequenceResult:
     row, frames, statics, layer, betas, assets = load_clip(task)
-    poses, report = correct_clip(pose_frames(frames), betas, layer, assets,
-                                 CorrectParams.model_validate(task.config["correct"]))
+    params: CorrectParams = task.config["correct"]
+    poses, report = correct_clip(pose_frames(frames), betas, layer, assets, params)
     corrected = {**frames, **poses}
     arrays, canonical = clip_derived(corrected, row, statics, task.config["derived"], task.in_dir)
     status = report.pop("status")
@@ -76,7 +76,7 @@ def correct(
     note_device("correct", params.correct.device)
     try:
         writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker,
-                                       {"correct": params.correct.model_dump(mode="json")}, executor_from(params), force)
+                                       {"correct": params.correct}, executor_from(params), force)
     except (FileNotFoundError, StageFailed, StageRefused) as err:
         fail(str(err))
     status = Counter(r["correct_status"] for r in index)
