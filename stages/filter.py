@@ -23,12 +23,11 @@ from pipeline.store import StageReader, StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
-    check_output,
     executor_from,
     fail,
+    open_input,
     params_or_exit,
     print_counts,
-    stage_dir,
     write_metrics,
 )
 
@@ -115,14 +114,8 @@ def filter_stage(
     """
     params = params_or_exit(params_path)
     check_displacement_bound(params)
-    src = in_dir or stage_dir(params, "augment", source)
-    try:
-        source_reader = StageReader(src, source=source)
-    except (FileNotFoundError, StageRefused) as err:
-        fail(str(err))
+    source_reader, src, out = open_input(params, "filter", "augment", source, in_dir, out_dir, force)  # before judging captured clips
     rows = source_reader.index.to_pylist()
-    out = out_dir or stage_dir(params, "filter", source)
-    check_output(out, "filter", source, inputs=[src], force=force)  # before judging captured clips
     try:
         writer = run_sequence_stage(stage="filter", source=source, in_dir=src, out_dir=out, worker=filter_worker,
                                     executor=executor_from(params), config=params.filter,

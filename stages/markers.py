@@ -24,17 +24,16 @@ from pipeline.exec.stage_loop import (
 from pipeline.features.derived import clip_derived, derived_config
 from pipeline.geometry.bps import bps_basis, load_bps_basis
 from pipeline.objects.assets import AssetConfig, object_assets
-from pipeline.store import StageReader, StageRefused
+from pipeline.store import StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
-    check_output,
     console,
     executor_from,
     fail,
+    open_input,
     params_or_exit,
     print_counts,
-    stage_dir,
     write_metrics,
 )
 
@@ -86,13 +85,7 @@ def markers(
         fail("interact markers: give --source S to run the stage, or a subcommand (see --help)", 2)
     params = params_or_exit(params_path)
     m = params.markers
-    src = in_dir or stage_dir(params, "align", source)
-    try:
-        reader = StageReader(src, source=source)
-    except (FileNotFoundError, StageRefused) as err:
-        fail(str(err))
-    out = out_dir or stage_dir(params, "markers", source)
-    check_output(out, "markers", source, inputs=[src], force=force)  # before the object assets
+    reader, src, out = open_input(params, "markers", "align", source, in_dir, out_dir, force)  # before the object assets
     # every (family, gender) the clips use, up front: a missing model stops the stage once
     used = zip(reader.index.column("body_model").to_pylist(), reader.index.column("gender").to_pylist(), strict=True)
     try:
