@@ -29,9 +29,9 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     Y_DOWN_TO_Y_UP,
+    AdapterBase,
     AdapterOptions,
     mesh_template,
-    parse_options,
     read_json,
     read_npz,
     read_templates,
@@ -88,14 +88,10 @@ def snap_to_grid(times: np.ndarray, fps: float, tolerance: float) -> np.ndarray 
 
 
 @dataclass
-class BehaveAdapter:
+class BehaveAdapter(AdapterBase):
     options: Options = field(default_factory=Options)
     name: str = "behave"
     world_to_yup: np.ndarray = field(default_factory=lambda: Y_DOWN_TO_Y_UP.copy())
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> BehaveAdapter:
-        return cls(parse_options(Options, "behave", raw))
 
     def _sequences_dir(self, root: Path) -> Path:
         # The release unpacks its sequence folders into sequences/; accept them at the root too.
@@ -197,9 +193,6 @@ class BehaveAdapter:
         folders = sorted(p for p in base.iterdir() if p.is_dir()) if base.is_dir() else []
         return read_templates({f.name: partial(mesh_template, simplified_mesh(base, f.name)) for f in folders},
                               failed)
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 ADAPTER = BehaveAdapter()

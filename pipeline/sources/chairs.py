@@ -58,12 +58,12 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     Z_UP_TO_Y_UP,
+    AdapterBase,
     AdapterOptions,
     centred_template,
     file_version,
     hands_from_pca,
     need,
-    parse_options,
     read_file,
     read_json,
     recentre_pose,
@@ -111,17 +111,13 @@ class Options(AdapterOptions):
 
 
 @dataclass
-class ChairsAdapter:
+class ChairsAdapter(AdapterBase):
     options: Options = field(default_factory=Options)
     name: str = "chairs"
 
     @property
     def world_to_yup(self) -> np.ndarray:
         return _UP[self.options.up].copy()
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> ChairsAdapter:
-        return cls(parse_options(Options, "chairs", raw))
 
     def items(self, root: Path) -> list[str]:
         folder = _array_folder(Path(root))
@@ -239,9 +235,6 @@ class ChairsAdapter:
         info = _object_info(str(info_path), *file_version(info_path))
         return {str(object_id): centred_template(info[object_id].vertices, info[object_id].faces)
                 for object_id in sorted(info)}
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 PART_FIELDS = ("object_rotation", "object_location")  # NaN marks an absent part

@@ -12,9 +12,10 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
+from dataclasses import fields
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Self
 
 import numpy as np
 import torch
@@ -51,6 +52,22 @@ def parse_options(model: type[AdapterOptions], source: str, raw: dict[str, Any] 
         lines = [f"sources.{source}.options.{'.'.join(map(str, e['loc']))}: {e['msg']} "
                  f"(allowed: {', '.join(model.model_fields)})" for e in err.errors()]
         raise ValueError("\n".join(lines)) from None
+
+
+class AdapterBase:
+    """What every adapter dataclass shares beyond its fields, ``options`` (defaulting to
+    the module's ``Options``), ``name`` and ``world_to_yup``."""
+
+    @classmethod
+    def with_options(cls, raw: dict[str, Any] | None) -> Self:
+        """The adapter with ``raw`` as its ``sources.<name>.options``, validated by the
+        model its ``options`` field defaults to."""
+        defaults = {f.name: f for f in fields(cls)}
+        return cls(parse_options(defaults["options"].default_factory, defaults["name"].default, raw))
+
+    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
+        """None: only GRAB releases per-subject rest meshes (it overrides this)."""
+        return {}
 
 
 # -- files ---------------------------------------------------------------------------------

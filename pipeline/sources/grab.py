@@ -15,7 +15,6 @@ import re
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -29,11 +28,11 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     Z_UP_TO_Y_UP,
+    AdapterBase,
     AdapterOptions,
     hands_from_pca,
     mesh_template,
     need,
-    parse_options,
     positive_number,
     read_mesh,
     read_npz,
@@ -58,14 +57,10 @@ class Options(AdapterOptions):
 
 
 @dataclass
-class GrabAdapter:
+class GrabAdapter(AdapterBase):
     options: Options = field(default_factory=Options)
     name: str = "grab"
     world_to_yup: np.ndarray = field(default_factory=lambda: Z_UP_TO_Y_UP.copy())
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> GrabAdapter:
-        return cls(parse_options(Options, "grab", raw))
 
     def items(self, root: Path) -> list[str]:
         base = Path(root) / SEQUENCES

@@ -56,6 +56,7 @@ from pipeline.sources.base import (
     check_frames,
 )
 from pipeline.sources.common import (
+    AdapterBase,
     AdapterOptions,
     centred_template,
     check_gender,
@@ -63,7 +64,6 @@ from pipeline.sources.common import (
     hands_from_pca,
     matrices_to_axis_angle,
     mesh_template,
-    parse_options,
     positive_number,
     read_mesh,
     read_npz,
@@ -99,16 +99,12 @@ class Options(AdapterOptions):
 
 
 @dataclass
-class HODomeAdapter:
+class HODomeAdapter(AdapterBase):
     """Reads a HODome release (either body layout); see the module docstring."""
 
     options: Options = field(default_factory=Options)
     name: str = "hodome"
     world_to_yup: np.ndarray = field(default_factory=lambda: np.eye(3))
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> HODomeAdapter:
-        return cls(parse_options(Options, "hodome", raw))
 
     def items(self, root: Path) -> list[str]:
         root = Path(root)
@@ -145,9 +141,6 @@ class HODomeAdapter:
         readers.update({e.name: partial(mesh_template, e / f"{e.name}_face1000.obj")
                         for e in sorted(folder.glob("*")) if e.is_dir()})
         return read_templates(readers, failed)
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 def _tar_template(archive: Path) -> ObjectTemplate:

@@ -41,9 +41,9 @@ from pipeline.sources.base import (
     check_frames,
 )
 from pipeline.sources.common import (
+    AdapterBase,
     AdapterOptions,
     mesh_template,
-    parse_options,
     read_pickle,
     read_templates,
     rotation_matrices,
@@ -92,7 +92,7 @@ def body_up_axis(global_orient: np.ndarray) -> tuple[str, float]:
 
 
 @dataclass
-class IMHDAdapter:
+class IMHDAdapter(AdapterBase):
     """Reads an IMHD release; see the module docstring."""
 
     options: Options = field(default_factory=Options)
@@ -102,10 +102,6 @@ class IMHDAdapter:
     def __post_init__(self) -> None:
         axis = self.options.up_axis
         self.world_to_yup = np.eye(3) if axis == "auto" else up_to_yup(axis)
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> IMHDAdapter:
-        return cls(parse_options(Options, "imhd", raw))
 
     def items(self, root: Path) -> list[str]:
         root = Path(root)
@@ -156,9 +152,6 @@ class IMHDAdapter:
         folders = sorted(p for p in (Path(root) / TEMPLATE_DIR).glob("*") if p.is_dir())
         return read_templates({f.name: partial(mesh_template, f / f"{f.name}{TEMPLATE_SUFFIX}") for f in folders},
                               failed)
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 def _names(root: Path, path: Path) -> tuple[str, str, str]:

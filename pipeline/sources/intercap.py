@@ -48,12 +48,12 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     Y_DOWN_TO_Y_UP,
+    AdapterBase,
     AdapterOptions,
     centred_template,
     file_version,
     hands_from_pca,
     need,
-    parse_options,
     read_mesh,
     read_pickle,
     recentre_pose,
@@ -108,14 +108,10 @@ class RawTemplate:
 
 
 @dataclass
-class InterCapAdapter:
+class InterCapAdapter(AdapterBase):
     options: Options = field(default_factory=Options)
     name: str = "intercap"
     world_to_yup: np.ndarray = field(default_factory=lambda: Y_DOWN_TO_Y_UP.copy())
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> InterCapAdapter:
-        return cls(parse_options(Options, "intercap", raw))
 
     def items(self, root: Path) -> list[str]:
         return sorted(p.relative_to(root).as_posix() for p in (Path(root) / "Res").glob("*/*/*") if p.is_dir())
@@ -214,9 +210,6 @@ class InterCapAdapter:
             })
             out[OBJECTS[obj_id]] = tpl
         return out
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 def sequence_name(subject: str, obj_id: str, segment: str) -> str:

@@ -48,13 +48,13 @@ from pipeline.sources.base import (
 )
 from pipeline.sources.common import (
     Z_UP_TO_Y_UP,
+    AdapterBase,
     AdapterOptions,
     check_gender,
     check_rotations,
     file_version,
     matrices_to_axis_angle,
     need,
-    parse_options,
     read_json,
     read_mesh,
     read_pickle,
@@ -84,16 +84,12 @@ class Options(AdapterOptions):
 
 
 @dataclass
-class OMOMOAdapter:
+class OMOMOAdapter(AdapterBase):
     """Reads an OMOMO release; see the module docstring."""
 
     options: Options = field(default_factory=Options)
     name: str = "omomo"
     world_to_yup: np.ndarray = field(default_factory=lambda: Z_UP_TO_Y_UP.copy())
-
-    @classmethod
-    def with_options(cls, raw: dict[str, Any] | None) -> OMOMOAdapter:
-        return cls(parse_options(Options, "omomo", raw))
 
     def items(self, root: Path) -> list[str]:
         out = []
@@ -166,9 +162,6 @@ class OMOMOAdapter:
 
         return read_templates({obj: partial(template, obj, ref) for obj, ref in _references(Path(root)).items()},
                               failed)
-
-    def subject_templates(self, root: Path) -> dict[str, np.ndarray]:
-        return {}
 
 
 def part_offset(vertices: np.ndarray, pose_a: tuple, pose_b: tuple, chunk: int = 256) -> float:
