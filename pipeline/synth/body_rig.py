@@ -50,6 +50,15 @@ def _sides(name: str) -> list[tuple[str, str]]:
     return [(name.replace("{s}", s), s) for s in ("left", "right")] if "{s}" in name else [(name, "")]
 
 
+def _sided_entry(table: dict[str, list[str]], name: str, what: str) -> list[str]:
+    """``table``'s list for ``name``, a ``{s}`` key's side filled in; else ValueError naming ``what``."""
+    for key, values in table.items():
+        for candidate, side in _sides(key):
+            if candidate == name:
+                return [v.replace("{s}", side) for v in values]
+    raise ValueError(f"no {what} {name!r}")
+
+
 # Which joints may move the vertices of each part ("{s}" is the part's own side).
 _PART_JOINTS = {
     "torso": ["pelvis", "spine1", "spine2", "spine3", "neck", "left_collar", "right_collar",
@@ -70,11 +79,7 @@ _PART_JOINTS = {
 
 def allowed_joints(part: str) -> list[str]:
     """Joint names that may influence vertices of `part` (a tube part name)."""
-    for key, joints in _PART_JOINTS.items():
-        for name, side in _sides(key):
-            if name == part:
-                return [j.replace("{s}", side) for j in joints]
-    raise ValueError(f"no joint list for body part {part!r}")
+    return _sided_entry(_PART_JOINTS, part, "joint list for body part")
 
 
 # Without a jaw joint (SMPL-H) the jaw's bone is the head's.
@@ -234,11 +239,7 @@ _REGRESSOR_PARTS = {
 
 
 def _regressor_parts(joint: str) -> list[str]:
-    for key, parts in _REGRESSOR_PARTS.items():
-        for name, side in _sides(key):
-            if name == joint:
-                return [p.replace("{s}", side) for p in parts]
-    raise ValueError(f"no regressor parts for joint {joint!r}")
+    return _sided_entry(_REGRESSOR_PARTS, joint, "regressor parts for joint")
 
 
 def joint_regressor(surface: BodySurface, joints: dict[str, np.ndarray], names: tuple[str, ...],
