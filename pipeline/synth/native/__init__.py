@@ -91,10 +91,6 @@ def carried(source: str, clip: SynthClip, body_models_root: Path) -> SynthClip:
     if source in NO_HANDS:
         left, right = np.zeros_like(left), np.zeros_like(right)
     elif hasattr(module, "N_COMPS"):
-        (lcomp, lmean), (rcomp, rmean) = bm.hand_pca_basis(body_models_root, clip.body_model, clip.gender,
-                                                           module.N_COMPS)
-        lcoef, _ = bm.hand_pca_coefficients(left, lcomp, lmean)
-        rcoef, _ = bm.hand_pca_coefficients(right, rcomp, rmean)
-        left = (lcoef @ lcomp + lmean).reshape(left.shape)
-        right = (rcoef @ rcomp + rmean).reshape(right.shape)
+        (_, lfull, _), (_, rfull, _) = bm.clip_hand_pca(body_models_root, clip, module.N_COMPS)
+        left, right = lfull.reshape(left.shape), rfull.reshape(right.shape)
     return replace(clip, betas=betas, left_hand_pose=left, right_hand_pose=right)

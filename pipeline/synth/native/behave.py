@@ -20,27 +20,20 @@ import numpy as np
 import trimesh
 
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    axis_angles,
-    body_root_to_frame,
-    look_at_camera,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import axis_angles, look_at_camera
 from pipeline.synth.native.layout import (
     WrittenClip,
     assign_ids,
     check_clip,
     export_mesh,
-    frame_map,
-    raw_offset,
+    raw_templates,
     save_npz,
     seed_for,
-    shifted,
     stored_betas,
     unique_name,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose, own_mean_shift
 
 SOURCE = "BEHAVE"
 FPS = 30.0
@@ -120,8 +113,7 @@ def write(
         check_clip(clip, SOURCE, "smplh", ("male", "female"), FPS)
     subjects = assign_ids(clips, SUBJECT_POOLS)
     order = sorted(SUBJECT_POOLS["male"] + SUBJECT_POOLS["female"])
-    for name in sorted({c.object_name for c in clips}):
-        raw = shifted(objects[name], raw_offset(name))
+    for name, raw in raw_templates(clips, objects).items():
         folder = out_root / "objects" / name
         export_mesh(raw, folder / simplified_name(name))
         export_mesh(raw.subdivide(), folder / f"{name}.obj")
@@ -146,27 +138,16 @@ def write(
             info = {"gender": clip.gender, "cat": clip.object_name, "beta": betas, "kinects": [0, 1, 2, 3]}
             (folder / "info.json").write_text(json.dumps(info, indent=1) + "\n")
             files.append(f"sequences/{seq}/info.json")
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=seq,
-                files=tuple(files),
-                frames=tuple(int(i) for i in keep),
-                world_to_native=frame_map(rotation, offset),
-                notes={"dropped_frames": float(clip.n_frames - keep.size)},
-            )
-        )
+        written.append(written_clip(clip, seq, files, rotation, offset, frames=keep,
+                                    notes={"dropped_frames": float(clip.n_frames - keep.size)}))
     return written
 
 
 def _write_fits(clip, template_mesh, keep, rotation, offset, root, folder: Path) -> None:
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplh", clip.gender, N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, rotation, offset)
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), rotation, offset)
     t = clip.n_frames
     poses = np.concatenate(
-        [orient, clip.body_pose.reshape(t, 63), clip.left_hand_pose.reshape(t, 45), clip.right_hand_pose.reshape(t, 45)],
+        [body.global_orient, clip.body_pose.reshape(t, 63), clip.left_hand_pose.reshape(t, 45), clip.right_hand_pose.reshape(t, 45)],
         axis=1,
     )
     times = frame_times(keep)
@@ -174,17 +155,14 @@ def _write_fits(clip, template_mesh, keep, rotation, offset, root, folder: Path)
         folder / "smpl_fit_all.npz",
         {
             "poses": poses[keep].astype(np.float32),
-            "betas": np.tile(betas, (keep.size, 1)).astype(np.float32),
-            "trans": transl[keep].astype(np.float32),
+            "betas": np.tile(body.betas, (keep.size, 1)).astype(np.float32),
+            "trans": body.transl[keep].astype(np.float32),
             "save_name": np.array(SMPL_SAVE_NAME),
             "frame_times": times,
         },
     )
-    # The poses apply to the simplified mesh centred at its own mean: shift = -mean(v_c).
-    shift = -np.asarray(template_mesh.vertices, dtype=np.float64).mean(axis=0)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation), clip.object_translation, shift, rotation, offset
-    )
+    # The poses apply to the simplified mesh centred at its own mean.
+    rot_n, trans_n = native_object_pose(clip, own_mean_shift(template_mesh), rotation, offset)
     save_npz(
         folder / "object_fit_all.npz",
         {

@@ -160,6 +160,19 @@ def hand_pca_coefficients(
     return coeffs, residual
 
 
+def clip_hand_pca(root: Path, clip: SynthClip, num_pca_comps: int) -> tuple[tuple[np.ndarray, np.ndarray, float], ...]:
+    """The clip's hands (left, right) as its family's PCA-hand layer of ``num_pca_comps``
+    (``flat_hand_mean=False``) takes them: per hand (coefficients (T,K), the full pose
+    ``coeffs @ components + mean`` they give (T,45), max abs residual (rad))."""
+    out = []
+    hands = (clip.left_hand_pose, clip.right_hand_pose)
+    for pose, (components, mean) in zip(hands, hand_pca_basis(root, clip.body_model, clip.gender, num_pca_comps),
+                                        strict=True):
+        coeffs, residual = hand_pca_coefficients(pose, components, mean)
+        out.append((coeffs, coeffs @ components + mean, residual))
+    return tuple(out)
+
+
 def dominant_joint(model) -> np.ndarray:
     """Index (V,) of the joint with the largest skinning weight at each vertex."""
     return model.lbs_weights.numpy().argmax(axis=1)

@@ -26,21 +26,16 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    body_root_to_frame,
-    euler_frame,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import euler_frame, rotation_matrices
 from pipeline.synth.native.layout import (
     WrittenClip,
     check_clip,
-    frame_map,
     raw_offset,
     stored_betas,
     unique_name,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose
 
 SOURCE = "CHAIRS"
 FPS = 10.0
@@ -112,16 +107,9 @@ def write(
         for key, value in block.items():
             rows.setdefault(key, []).append(value)
         metas.setdefault(seq, {})[view] = _camera_to_world()
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=f"{seq}/{view}",
-                files=tuple(str(DATA_FOLDER / f"{key}.npy") for key in sorted(block)),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(WORLD_ROTATION, WORLD_OFFSET),
-                notes={"hands": "not stored"},
-            )
-        )
+        files = [str(DATA_FOLDER / f"{key}.npy") for key in sorted(block)]
+        written.append(written_clip(clip, f"{seq}/{view}", files, WORLD_ROTATION, WORLD_OFFSET,
+                                    notes={"hands": "not stored"}))
     folder = out_root / DATA_FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     for key, blocks in sorted(rows.items()):
@@ -188,19 +176,11 @@ def _rows(
     clip: SynthClip, seq: str, view: str, shifts: np.ndarray, present: np.ndarray, root
 ) -> dict[str, np.ndarray]:
     t = clip.n_frames
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplx", clip.gender, N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, WORLD_ROTATION, WORLD_OFFSET)
-    joint0 = transl + pelvis
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), WORLD_ROTATION, WORLD_OFFSET)
+    orient, transl = body.global_orient, body.transl
+    joint0 = transl + body.pelvis
 
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation),
-        clip.object_translation,
-        raw_offset(clip.object_name),
-        WORLD_ROTATION,
-        WORLD_OFFSET,
-    )
+    rot_n, trans_n = native_object_pose(clip, raw_offset(clip.object_name), WORLD_ROTATION, WORLD_OFFSET)
     # Undo the pelvis frame and the R_y(pi) turn: the root pose is relative to both.
     to_root = np.einsum("ij,tkj->tik", R_Y_PI.T, rotation_matrices(orient))
     root_rot = to_root @ rot_n
@@ -216,7 +196,7 @@ def _rows(
     f32 = np.float32
     return {
         "human_pose": clip.body_pose.reshape(t, 63).astype(f32),
-        "human_betas": np.tile(betas, (t, 1)).astype(f32),
+        "human_betas": np.tile(body.betas, (t, 1)).astype(f32),
         "human_orient": orient.astype(f32),
         "human_transl": transl.astype(f32),
         "object_id": np.full(t, int(clip.object_name), dtype=np.int64),

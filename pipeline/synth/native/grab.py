@@ -20,25 +20,20 @@ from scipy.spatial import cKDTree
 
 from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    Y_UP_TO_Z_UP,
-    axis_angles,
-    body_root_to_frame,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import Y_UP_TO_Z_UP, axis_angles, rotation_matrices
 from pipeline.synth.native.layout import (
     WrittenClip,
     assign_ids,
     check_clip,
     export_mesh,
-    frame_map,
     object_scalar,
     raw_offset,
+    raw_templates,
     save_npz,
-    shifted,
     unique_name,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose
 
 SOURCE = "GRAB"
 FPS = 120.0
@@ -77,8 +72,8 @@ def write(
         check_clip(clip, SOURCE, "smplx", ("male", "female"), FPS, object_pattern=r"(?!table$)[a-z0-9]+")
     subjects = assign_ids(clips, SUBJECT_POOLS)
     meshes = _write_subject_meshes(clips, subjects, body_models_root, out_root)
-    for name in sorted({c.object_name for c in clips}):
-        export_mesh(shifted(objects[name], raw_offset(name)), out_root / _object_path(name))
+    for name, raw in raw_templates(clips, objects).items():
+        export_mesh(raw, out_root / _object_path(name))
     export_mesh(_table_mesh(objects), out_root / _object_path("table"))
 
     written, taken = [], set()
@@ -92,16 +87,7 @@ def write(
                              lambda n, base=base: base if n == 0 else f"{base}_{n}", taken)
         rel = Path("grab") / f"{native}.npz"
         notes = _write_sequence(clip, sbj, intent, objects[clip.object_name], meshes[sbj], body_models_root, out_root / rel)
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=native,
-                files=(str(rel),),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(WORLD_ROTATION, WORLD_OFFSET),
-                notes=notes,
-            )
-        )
+        written.append(written_clip(clip, native, (str(rel),), WORLD_ROTATION, WORLD_OFFSET, notes=notes))
     return written
 
 
@@ -189,14 +175,11 @@ def _table_pose(clip: SynthClip, template: np.ndarray) -> tuple[np.ndarray, np.n
 
 def _write_sequence(clip, sbj, intent, template_mesh, vtemp_path, root, path: Path) -> dict[str, float]:
     t = clip.n_frames
-    model = bm.body_model(root, "smplx", clip.gender, clip.betas.shape[0])
-    pelvis = bm.rest_pelvis(model, clip.betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, WORLD_ROTATION, WORLD_OFFSET)
+    # GRAB stores no betas: its v_template is the rest mesh of all the clip's betas
+    native = native_body(clip, root, clip.betas, WORLD_ROTATION, WORLD_OFFSET)
+    model, orient, transl = native.model, native.global_orient, native.transl
 
-    (lcomp, lmean), (rcomp, rmean) = bm.hand_pca_basis(root, "smplx", clip.gender, N_COMPS)
-    lcoef, lres = bm.hand_pca_coefficients(clip.left_hand_pose, lcomp, lmean)
-    rcoef, rres = bm.hand_pca_coefficients(clip.right_hand_pose, rcomp, rmean)
-    lfull, rfull = lcoef @ lcomp + lmean, rcoef @ rcomp + rmean
+    (lcoef, lfull, lres), (rcoef, rfull, rres) = bm.clip_hand_pca(root, clip, N_COMPS)
     zeros3 = np.zeros((t, 3))
     body_pose = clip.body_pose.reshape(t, 63)
     f32 = np.float32
@@ -217,10 +200,7 @@ def _write_sequence(clip, sbj, intent, template_mesh, vtemp_path, root, path: Pa
     }
 
     template = np.asarray(template_mesh.vertices, dtype=np.float64)
-    shift = raw_offset(clip.object_name)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation), clip.object_translation, shift, WORLD_ROTATION, WORLD_OFFSET
-    )
+    rot_n, trans_n = native_object_pose(clip, raw_offset(clip.object_name), WORLD_ROTATION, WORLD_OFFSET)
     # Row-vector convention: v @ M with M = rot_n^T, so store axis-angle of rot_n^T.
     obj = {
         "params": {

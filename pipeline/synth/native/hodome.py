@@ -16,18 +16,16 @@ import numpy as np
 import trimesh
 
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import body_root_to_frame, object_pose_to_frame, rotation_matrices
 from pipeline.synth.native.layout import (
     WrittenClip,
     check_clip,
     export_mesh,
-    frame_map,
-    raw_offset,
+    raw_templates,
     save_npz,
-    shifted,
     stored_betas,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose, own_mean_shift
 
 SOURCE = "HODome"
 FPS = 60.0
@@ -56,8 +54,7 @@ def write(
     """Write ``clips`` (SMPL-X neutral, 60 fps) in the HODome 2026 layout under ``out_root``."""
     for clip in clips:
         check_clip(clip, SOURCE, "smplx", ("neutral",), FPS)
-    for name in sorted({c.object_name for c in clips}):
-        mesh = shifted(objects[name], raw_offset(name))
+    for name, mesh in raw_templates(clips, objects).items():
         export_mesh(mesh, out_root / "scaned_object" / name / f"{name}_face1000.obj")
 
     numbers: dict[str, int] = {}
@@ -74,15 +71,8 @@ def write(
             seq = f"subject{_fresh(numbers, taken):02d}_{clip.object_name}"
         taken.add(seq)
         _write_sequence(clip, objects[clip.object_name], seq, body_models_root, out_root)
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=seq,
-                files=(f"smplx/{seq}.npz", f"object/{seq}.npz"),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(WORLD_ROTATION, WORLD_OFFSET),
-            )
-        )
+        files = (f"smplx/{seq}.npz", f"object/{seq}.npz")
+        written.append(written_clip(clip, seq, files, WORLD_ROTATION, WORLD_OFFSET))
     return written
 
 
@@ -94,20 +84,17 @@ def _fresh(numbers: dict[str, int], taken: set[str]) -> int:
 
 def _write_sequence(clip: SynthClip, template_mesh, seq: str, root, out_root: Path) -> None:
     t = clip.n_frames
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplx", "neutral", N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, WORLD_ROTATION, WORLD_OFFSET)
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), WORLD_ROTATION, WORLD_OFFSET)
     f32 = np.float32
     zeros3 = np.zeros((t, 3), dtype=f32)
     save_npz(
         out_root / "smplx" / f"{seq}.npz",
         {
             "frame_ids": np.arange(t, dtype=np.int64),
-            "betas": np.tile(betas, (t, 1)).astype(f32),
+            "betas": np.tile(body.betas, (t, 1)).astype(f32),
             "expression": np.zeros((t, 10), dtype=f32),
-            "global_orient": orient.astype(f32),
-            "transl": transl.astype(f32),
+            "global_orient": body.global_orient.astype(f32),
+            "transl": body.transl.astype(f32),
             "jaw_pose": zeros3,
             "leye_pose": zeros3,
             "reye_pose": zeros3,
@@ -117,10 +104,7 @@ def _write_sequence(clip: SynthClip, template_mesh, seq: str, root, out_root: Pa
             "gender": np.array("neutral"),
         },
     )
-    shift = -np.asarray(template_mesh.vertices, dtype=np.float64).mean(axis=0)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation), clip.object_translation, shift, WORLD_ROTATION, WORLD_OFFSET
-    )
+    rot_n, trans_n = native_object_pose(clip, own_mean_shift(template_mesh), WORLD_ROTATION, WORLD_OFFSET)
     save_npz(
         out_root / "object" / f"{seq}.npz",
         {

@@ -17,26 +17,18 @@ import numpy as np
 import trimesh
 
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    Y_UP_TO_Z_UP,
-    axis_angles,
-    body_root_to_frame,
-    euler_frame,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import Y_UP_TO_Z_UP, axis_angles, euler_frame
 from pipeline.synth.native.layout import (
     WrittenClip,
     check_clip,
     export_mesh,
-    frame_map,
-    raw_offset,
+    raw_templates,
     save_pickle,
     seed_for,
-    shifted,
     stored_betas,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose, own_mean_shift
 
 SOURCE = "IMHD"
 FPS = 60.0
@@ -86,8 +78,7 @@ def write(
     """Write ``clips`` (SMPL-H neutral, 60 fps) in the IMHD layout under ``out_root``."""
     for clip in clips:
         check_clip(clip, SOURCE, "smplh", ("neutral",), FPS)
-    for name in sorted({c.object_name for c in clips}):
-        mesh = shifted(objects[name], raw_offset(name))
+    for name, mesh in raw_templates(clips, objects).items():
         export_mesh(mesh, out_root / "object_templates" / name / f"{name}_simplified_transformed.obj")
 
     # Subjects are named in the segment; a name that is one alphanumeric token is kept.
@@ -105,30 +96,16 @@ def write(
         folder = Path("ground_truth") / date / f"{sub}_{k:02d}_{clip.object_name}" / f"{k:02d}"
         rotation, offset = date_frame(date)
         files = _write_parts(clip, objects[clip.object_name], rotation, offset, body_models_root, out_root, folder)
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=str(folder.relative_to("ground_truth")),
-                files=tuple(files),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(rotation, offset),
-            )
-        )
+        written.append(written_clip(clip, str(folder.relative_to("ground_truth")), files, rotation, offset))
     return written
 
 
 def _write_parts(clip, template_mesh, rotation, offset, root, out_root: Path, folder: Path) -> list[str]:
     t = clip.n_frames
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplh", "neutral", N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, rotation, offset)
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), rotation, offset)
     hands = np.concatenate([clip.left_hand_pose.reshape(t, 45), clip.right_hand_pose.reshape(t, 45)], axis=1)
-    pose = np.concatenate([orient, clip.body_pose.reshape(t, 63), hands], axis=1)
-    shift = -np.asarray(template_mesh.vertices, dtype=np.float64).mean(axis=0)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation), clip.object_translation, shift, rotation, offset
-    )
+    pose = np.concatenate([body.global_orient, clip.body_pose.reshape(t, 63), hands], axis=1)
+    rot_n, trans_n = native_object_pose(clip, own_mean_shift(template_mesh), rotation, offset)
     object_rot = axis_angles(rot_n)
     f32 = np.float32
     files = []
@@ -141,8 +118,8 @@ def _write_parts(clip, template_mesh, rotation, offset, root, out_root: Path, fo
             {
                 "smplPose": pose[rows].astype(f32),
                 "smplHandPose": hands[rows].astype(f32),
-                "smplShape": np.tile(betas, (n, 1)).astype(f32),
-                "smplTrans": transl[rows].astype(f32),
+                "smplShape": np.tile(body.betas, (n, 1)).astype(f32),
+                "smplTrans": body.transl[rows].astype(f32),
                 "objectRot": object_rot[rows].astype(f32),
                 "objectTrans": trans_n[rows].astype(f32),
             },

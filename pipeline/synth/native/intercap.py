@@ -23,25 +23,20 @@ import trimesh
 
 from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    axis_angles,
-    body_root_to_frame,
-    look_at_camera,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import axis_angles, look_at_camera, rotation_matrices
 from pipeline.synth.native.layout import (
     WrittenClip,
     assign_ids,
     check_clip,
     export_mesh,
-    frame_map,
     raw_offset,
     save_pickle,
     shifted,
     stored_betas,
     unique_name,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose
 
 SOURCE = "InterCap"
 FPS = 30.0
@@ -115,43 +110,24 @@ def write(
         rel = Path("Res") / native / "res.pkl"
         raw = shifted(objects[clip.object_name], raw_offset(clip.object_name))
         notes = _write_result(clip, rotation, offset, body_models_root, out_root / rel, raw)
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=native,
-                files=(str(rel), str(Path("Res") / native / FIRST_MESH)),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(rotation, offset),
-                notes=notes,
-            )
-        )
+        files = (str(rel), str(Path("Res") / native / FIRST_MESH))
+        written.append(written_clip(clip, native, files, rotation, offset, notes=notes))
     return written
 
 
 def _write_result(clip, rotation, offset, root, path: Path, raw: trimesh.Trimesh) -> dict[str, float]:
     t = clip.n_frames
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplx", clip.gender, N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, rotation, offset)
-    (lcomp, lmean), (rcomp, rmean) = bm.hand_pca_basis(root, "smplx", clip.gender, N_COMPS)
-    lcoef, lres = bm.hand_pca_coefficients(clip.left_hand_pose, lcomp, lmean)
-    rcoef, rres = bm.hand_pca_coefficients(clip.right_hand_pose, rcomp, rmean)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation),
-        clip.object_translation,
-        raw_offset(clip.object_name),
-        rotation,
-        offset,
-    )
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), rotation, offset)
+    (lcoef, _, lres), (rcoef, _, rres) = bm.clip_hand_pca(root, clip, N_COMPS)
+    rot_n, trans_n = native_object_pose(clip, raw_offset(clip.object_name), rotation, offset)
     ob_pose = axis_angles(rot_n).astype(np.float32)
     ob_trans = trans_n.astype(np.float32)
     f32 = np.float32
     zeros3 = np.zeros((t, 3), dtype=f32)
     result = {
-        "betas": np.tile(betas, (t, 1)).astype(f32),
-        "global_orient": orient.astype(f32),
-        "transl": transl.astype(f32),
+        "betas": np.tile(body.betas, (t, 1)).astype(f32),
+        "global_orient": body.global_orient.astype(f32),
+        "transl": body.transl.astype(f32),
         "jaw_pose": zeros3,
         "leye_pose": zeros3.copy(),
         "reye_pose": zeros3.copy(),

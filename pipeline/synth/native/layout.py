@@ -12,7 +12,7 @@ import pickle
 import re
 import zipfile
 import zlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -49,6 +49,22 @@ def frame_map(rotation: np.ndarray, offset: np.ndarray) -> tuple[tuple[float, ..
     m[:3, :3] = rotation
     m[:3, 3] = offset
     return tuple(tuple(float(x) for x in row) for row in m)
+
+
+def written_clip(clip: SynthClip, native_name: str, files: Sequence[str], rotation: np.ndarray,
+                 offset: np.ndarray, frames: Sequence[int] | None = None,
+                 notes: Mapping[str, float | str] | None = None) -> WrittenClip:
+    """The record of ``clip`` written as ``native_name`` in ``files``, its body parameters in
+    the frame ``rotation`` (3,3), ``offset`` (3,); ``frames``: the clip frames kept, in file
+    order (None: every frame)."""
+    return WrittenClip(
+        clip=clip.name,
+        native_name=native_name,
+        files=tuple(files),
+        frames=tuple(range(clip.n_frames)) if frames is None else tuple(int(i) for i in frames),
+        world_to_native=frame_map(rotation, offset),
+        notes=dict(notes or {}),
+    )
 
 
 def seed_for(*names: str) -> int:
@@ -95,6 +111,14 @@ def export_mesh(mesh: trimesh.Trimesh, path: Path) -> None:
 def shifted(mesh: trimesh.Trimesh, shift: np.ndarray, scale: float = 1.0) -> trimesh.Trimesh:
     """The mesh with vertices ``(v + shift) / scale`` (an uncentred raw template)."""
     return trimesh.Trimesh((np.asarray(mesh.vertices) + shift) / scale, mesh.faces, process=False)
+
+
+def raw_templates(clips: Sequence[SynthClip], objects: Mapping[str, trimesh.Trimesh],
+                  scale: Callable[[str], float] | None = None) -> dict[str, trimesh.Trimesh]:
+    """The template of each object the clips use, by name (sorted), as a release's uncentred
+    file holds it: shifted by its `raw_offset` (and divided by ``scale(name)`` where given)."""
+    names = sorted({c.object_name for c in clips})
+    return {name: shifted(objects[name], raw_offset(name), scale(name) if scale else 1.0) for name in names}
 
 
 def raw_offset(name: str, radius: float = 0.4) -> np.ndarray:

@@ -20,25 +20,21 @@ import trimesh
 
 from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import body_model as bm
-from pipeline.synth.native.frames import (
-    Y_UP_TO_Z_UP,
-    body_root_to_frame,
-    object_pose_to_frame,
-    rotation_matrices,
-)
+from pipeline.synth.native.frames import Y_UP_TO_Z_UP, rotation_matrices
 from pipeline.synth.native.layout import (
     PICKLE_PROTOCOL,
     WrittenClip,
     assign_ids,
     check_clip,
     export_mesh,
-    frame_map,
     raw_offset,
+    raw_templates,
     seed_for,
-    shifted,
     stored_betas,
     unique_name,
+    written_clip,
 )
+from pipeline.synth.native.posing import native_body, native_object_pose
 
 SOURCE = "OMOMO"
 FPS = 30.0
@@ -122,8 +118,7 @@ def write(
     """Write ``clips`` (SMPL-X male/female, 30 fps) in the OMOMO layout under ``out_root``."""
     for clip in clips:
         check_clip(clip, SOURCE, "smplx", ("male", "female"), FPS)
-    for name in sorted({c.object_name for c in clips}):
-        raw = shifted(objects[name], raw_offset(name), object_scale(name))
+    for name, raw in raw_templates(clips, objects, object_scale).items():
         parts = split_two_part(raw) if name in TWO_PART else {"whole": raw}
         for part, path in mesh_paths(name).items():
             export_mesh(parts[part], out_root / path)
@@ -143,36 +138,19 @@ def write(
         text = out_root / "omomo_text_anno_json_data" / f"{seq_name}.json"
         text.parent.mkdir(parents=True, exist_ok=True)
         text.write_text(json.dumps({seq_name: clip.text}) + "\n")
-        written.append(
-            WrittenClip(
-                clip=clip.name,
-                native_name=seq_name,
-                files=(file, str(text.relative_to(out_root)), *map(str, mesh_paths(clip.object_name).values())),
-                frames=tuple(range(clip.n_frames)),
-                world_to_native=frame_map(WORLD_ROTATION, WORLD_OFFSET),
-                notes={"hands": "not stored"},
-            )
-        )
+        files = (file, str(text.relative_to(out_root)), *map(str, mesh_paths(clip.object_name).values()))
+        written.append(written_clip(clip, seq_name, files, WORLD_ROTATION, WORLD_OFFSET, notes={"hands": "not stored"}))
     for file, data in splits.items():
         joblib.dump(data, out_root / file, protocol=PICKLE_PROTOCOL)
     return written
 
 
 def _sequence(clip: SynthClip, seq_name: str, template_mesh, root) -> dict:
-    betas = stored_betas(clip, SOURCE, N_BETAS)
-    model = bm.body_model(root, "smplx", clip.gender, N_BETAS)
-    pelvis = bm.rest_pelvis(model, betas)
-    orient, transl = body_root_to_frame(clip.global_orient, clip.transl, pelvis, WORLD_ROTATION, WORLD_OFFSET)
-    rest_joints = bm.rest_joints(model, betas)[list(JOINTS24)]
+    body = native_body(clip, root, stored_betas(clip, SOURCE, N_BETAS), WORLD_ROTATION, WORLD_OFFSET)
+    rest_joints = bm.rest_joints(body.model, body.betas)[list(JOINTS24)]
     offsets = rest_joints - np.where(np.array(PARENTS24)[:, None] < 0, 0.0, rest_joints[np.maximum(PARENTS24, 0)])
     scale = object_scale(clip.object_name)
-    rot_n, trans_n = object_pose_to_frame(
-        rotation_matrices(clip.object_rotation),
-        clip.object_translation,
-        raw_offset(clip.object_name),
-        WORLD_ROTATION,
-        WORLD_OFFSET,
-    )
+    rot_n, trans_n = native_object_pose(clip, raw_offset(clip.object_name), WORLD_ROTATION, WORLD_OFFSET)
     template = np.asarray(template_mesh.vertices, dtype=np.float64)
     com = (clip.object_translation + template.mean(axis=0) @ rotation_matrices(clip.object_rotation).transpose(0, 2, 1))
     t = clip.n_frames
@@ -180,12 +158,12 @@ def _sequence(clip: SynthClip, seq_name: str, template_mesh, root) -> dict:
     seq = {
         "seq_name": seq_name,
         "gender": clip.gender,
-        "betas": betas[None].astype(f32),
-        "trans": transl.astype(f32),
-        "root_orient": orient.astype(f32),
+        "betas": body.betas[None].astype(f32),
+        "trans": body.transl.astype(f32),
+        "root_orient": body.global_orient.astype(f32),
         "pose_body": clip.body_pose.reshape(t, 63).astype(f32),
         "rest_offsets": offsets.astype(f32),
-        "trans2joint": (-pelvis).astype(f32),
+        "trans2joint": (-body.pelvis).astype(f32),
         "obj_trans": trans_n[:, :, None].astype(f32),
         "obj_rot": rot_n.astype(f32),
         "obj_scale": np.full(t, scale, dtype=f32),
