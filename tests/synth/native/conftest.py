@@ -1,10 +1,11 @@
-"""Fixtures for the native-layout writer tests: synthetic body models, hand-made clips, and
-the reader-side truth (smplx forward passes, frame maps), all built with smplx / numpy
-directly and never with the writers' own helpers."""
+"""Helpers for the native-layout writer tests: hand-made clips and the reader-side truth
+(smplx forward passes, frame maps), all built with smplx / numpy directly and never with
+the writers' own helpers. The body layer and the motion library's releases are shared with
+the reader tests (tests/native_release.py); ``body_models_root`` is the session's
+(tests/conftest.py)."""
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
 import pickle
@@ -12,85 +13,45 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pytest
-import smplx
-import torch
 import trimesh
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import write_source
 
-TOLERANCE_M = 1e-3
+# library: the shared fixture; the rest for the tests
+from tests.native_release import TOLERANCE_M, forward, layer, library, report  # noqa: F401
+
 CHAIR_PARTS = ("head", "back", "arm_left", "arm_right", "seat", "base", "footrest")
 
 
-# ------------------------------------------------------------------------ body models
-
-
-@pytest.fixture(scope="session")
-def body_models_root(tmp_path_factory) -> Path:
-    """Synthetic SMPL-X / SMPL-H files in the smplx layout (pipeline.synth.bodies)."""
-    from pipeline.synth.bodies import write_body_models
-
-    root = tmp_path_factory.mktemp("body_models")
-    write_body_models(root)
-    return root
-
-
-_LAYERS: dict[tuple, object] = {}
-
-
-def layer(root: Path, model_type: str, gender: str, **kwargs):
-    """A float64 smplx layer, cached per (root, type, gender, options)."""
-    key = (str(root), model_type, gender, tuple(sorted((k, str(v)) for k, v in kwargs.items())))
-    if key not in _LAYERS:
-        _LAYERS[key] = smplx.create(
-            str(root), model_type=model_type, gender=gender, ext="npz", dtype=torch.float64, **kwargs
-        )
-    return _LAYERS[key]
-
-
-def forward(model, **params) -> np.ndarray:
-    """Vertices (T,V,3) of an smplx layer; absent face/expression inputs are zero."""
-    t = params["global_orient"].shape[0]
-    inputs = {k: torch.as_tensor(np.asarray(v, dtype=np.float64)) for k, v in params.items()}
-    if isinstance(model, smplx.SMPLX):
-        for name in ("jaw_pose", "leye_pose", "reye_pose"):
-            inputs.setdefault(name, torch.zeros(t, 3, dtype=torch.float64))
-        inputs.setdefault("expression", torch.zeros(t, model.num_expression_coeffs, dtype=torch.float64))
-    if "betas" in inputs:
-        inputs["betas"] = inputs["betas"][:, : model.num_betas]
-    with torch.no_grad():
-        return model(**inputs).vertices.numpy()
-
-
-def clip_vertices(root: Path, clip: SynthClip, flat_hands: bool = False) -> np.ndarray:
-    """Truth: the clip's own body vertices (T,V,3) in the toolkit world.
-    ``flat_hands`` zeroes the hands, for layouts that carry none."""
-    model = layer(root, clip.body_model, clip.gender, num_betas=clip.betas.shape[0], use_pca=False, flat_hand_mean=True)
-    t = clip.n_frames
+def clip_vertices(root: Path, clip: SynthClip, frames=None, flat_hands: bool = False) -> np.ndarray:
+    """Truth: the clip's own body vertices (T,V,3) in the toolkit world at clip ``frames``
+    (all by default). ``flat_hands`` zeroes the hands, for layouts that carry none."""
+    idx = np.arange(clip.n_frames) if frames is None else np.asarray(frames)
+    model = layer(root, clip.body_model, clip.gender, num_betas=clip.betas.shape[0])
+    t = len(idx)
     hands = {
-        "left_hand_pose": clip.left_hand_pose.reshape(t, 45),
-        "right_hand_pose": clip.right_hand_pose.reshape(t, 45),
+        "left_hand_pose": clip.left_hand_pose[idx].reshape(t, 45),
+        "right_hand_pose": clip.right_hand_pose[idx].reshape(t, 45),
     }
     if flat_hands:
         hands = {k: np.zeros_like(v) for k, v in hands.items()}
     return forward(
         model,
         betas=np.tile(clip.betas, (t, 1)),
-        global_orient=clip.global_orient,
-        body_pose=clip.body_pose.reshape(t, 63),
-        transl=clip.transl,
+        global_orient=clip.global_orient[idx],
+        body_pose=clip.body_pose[idx].reshape(t, 63),
+        transl=clip.transl[idx],
         **hands,
     )
 
 
-def clip_object_vertices(clip: SynthClip, template: np.ndarray) -> np.ndarray:
-    """Truth: the centred template (N,3) posed by the clip -> (T,N,3)."""
-    rot = Rotation.from_rotvec(clip.object_rotation).as_matrix()
-    return np.einsum("tij,nj->tni", rot, template) + clip.object_translation[:, None]
+def clip_object_vertices(clip: SynthClip, template: np.ndarray, frames=None) -> np.ndarray:
+    """Truth: the centred template (N,3) posed by the clip at ``frames`` -> (T,N,3)."""
+    idx = np.arange(clip.n_frames) if frames is None else np.asarray(frames)
+    rot = Rotation.from_rotvec(clip.object_rotation[idx]).as_matrix()
+    return np.einsum("tij,nj->tni", rot, template) + clip.object_translation[idx][:, None]
 
 
 # ------------------------------------------------------------------------ hand-made clips
@@ -262,63 +223,13 @@ def round_trip_errors(root: Path, clips: dict, objects: dict, body_models_root: 
         clip = clips[entry["clip"]]
         keep = np.asarray(entry["frames"])
         body, obj = read(root, entry)
-        truth = clip_vertices(body_models_root, clip, flat_hands=flat_hands)[keep]
+        truth = clip_vertices(body_models_root, clip, keep, flat_hands=flat_hands)
         body_err = max(body_err, float(np.abs(native_to_world(body, entry["world_to_native"]) - truth).max()))
         got = native_to_world(obj, entry["world_to_native"])
-        want = clip_object_vertices(clip, template_vertices(objects[clip.object_name]))[keep]
+        want = clip_object_vertices(clip, template_vertices(objects[clip.object_name]), keep)
         if nearest:
             gaps = [cKDTree(w).query(g)[0].max() for g, w in zip(got, want, strict=True)]
             obj_err = max(obj_err, float(max(gaps)))
         else:
             obj_err = max(obj_err, float(np.abs(got - want).max()))
     return {"body_max_err_m": body_err, "object_max_err_m": obj_err}
-
-
-def pca_projected(root: Path, clip: SynthClip, k: int) -> tuple[SynthClip, float]:
-    """The clip with each hand replaced by its least-squares fit ``mean + c @ components``
-    of a ``flat_hand_mean=False`` PCA-``k`` layer (what a PCA layout can carry), and the
-    largest change (rad)."""
-    pca = layer(root, clip.body_model, clip.gender, use_pca=True, num_pca_comps=k, flat_hand_mean=False)
-    hands, change = {}, 0.0
-    for side in ("left", "right"):
-        comps = getattr(pca, f"{side}_hand_components").numpy()
-        mean = getattr(pca, f"{side}_hand_mean").numpy()
-        full = getattr(clip, f"{side}_hand_pose").reshape(clip.n_frames, 45)
-        coeffs = np.linalg.lstsq(comps.T, (full - mean).T, rcond=None)[0].T
-        fitted = coeffs @ comps + mean
-        change = max(change, float(np.abs(fitted - full).max()))
-        hands[f"{side}_hand_pose"] = fitted.reshape(-1, 15, 3)
-    return dataclasses.replace(clip, **hands), change
-
-
-def fixture_round_trip(source: str, body_models_root: Path, out: Path, fps: float, n_betas: int = 16,
-                       pca_comps: int = 0) -> tuple[dict, dict, float]:
-    """The motion library's fixture clips of ``source`` with the library's objects, written
-    to ``out``. Betas past ``n_betas`` are zeroed for layouts that store fewer. Returns the
-    truth clips by name (hands fitted to ``pca_comps`` PCA components when given), the
-    objects, and the largest hand change that fit made (rad)."""
-    from pipeline.synth.motions import fixture_clips
-    from pipeline.synth.objects import chair_parts, object_mesh
-
-    clips, truth, change = [], {}, 0.0
-    for spec in fixture_clips(source, 1, 0):
-        clip = spec.sample(fps, body_models_root)
-        betas = clip.betas.copy()
-        betas[n_betas:] = 0.0
-        clip = dataclasses.replace(clip, betas=betas)
-        clips.append(clip)
-        truth[clip.name] = clip
-        if pca_comps:
-            truth[clip.name], fitted = pca_projected(body_models_root, clip, pca_comps)
-            change = max(change, fitted)
-    names = sorted({c.object_name for c in clips})
-    objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
-    if source == "grab":
-        objects["table"] = object_mesh("grab", "table")
-    write_source(source, clips, objects, body_models_root, out)
-    return truth, objects, change
-
-
-def report(source: str, **figures: float) -> None:
-    """Print a test's figures in one line (pytest -s shows them)."""
-    print(f"[{source}] " + ", ".join(f"{k}={v:.3g}" for k, v in figures.items()))

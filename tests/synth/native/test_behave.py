@@ -13,7 +13,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     layer,
     load_mesh,
@@ -138,8 +137,8 @@ def test_camera_y_points_down(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
-    clips, objects, _ = fixture_round_trip("behave", body_models_root, tmp_path / "behave", fps=30.0, n_betas=10)
-    errors = round_trip_errors(tmp_path / "behave", clips, objects, body_models_root, _read(body_models_root))
+def test_fixture_clips_round_trip(library, body_models_root):
+    release = library("behave")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
     report("behave fixture", **errors)
     assert max(errors.values()) < TOLERANCE_M

@@ -12,7 +12,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     layer,
     make_clip,
     manifest,
@@ -135,9 +134,9 @@ def test_recovers_world_motion(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
-    clips, objects, _ = fixture_round_trip("chairs", body_models_root, tmp_path / "CHAIRS", fps=10.0, n_betas=10)
-    errors = round_trip_errors(tmp_path / "CHAIRS", clips, objects, body_models_root, _read(body_models_root),
+def test_fixture_clips_round_trip(library, body_models_root):
+    release = library("chairs")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root),
                                flat_hands=True)
     report("chairs fixture", **errors)
     assert max(errors.values()) < TOLERANCE_M

@@ -15,7 +15,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     load_mesh,
     make_clip,
@@ -123,15 +122,14 @@ def test_recovers_world_motion(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
+def test_fixture_clips_round_trip(library, body_models_root):
     """The library's hands need not lie in the PCA-24 span: the layout carries their
     least-squares fit, which is what must come back."""
-    truth, objects, fit_change = fixture_round_trip("grab", body_models_root, tmp_path / "GRAB", fps=120.0,
-                                                    pca_comps=24)
-    errors = round_trip_errors(tmp_path / "GRAB", truth, objects, body_models_root, _read(body_models_root))
-    residual = max(max(e["notes"].values()) for e in manifest(tmp_path / "GRAB")["clips"])
-    report("grab fixture", hand_pca_fit_change_rad=fit_change, writer_pca_residual_rad=residual, **errors)
-    assert abs(residual - fit_change) < 1e-6
+    release = library("grab")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
+    residual = max(max(e["notes"].values()) for e in manifest(release.root)["clips"])
+    report("grab fixture", hand_pca_fit_change_rad=release.hand_fit_change_rad, writer_pca_residual_rad=residual, **errors)
+    assert abs(residual - release.hand_fit_change_rad) < 1e-6
     assert max(errors.values()) < TOLERANCE_M
 
 

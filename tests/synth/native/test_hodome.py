@@ -10,7 +10,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     layer,
     load_mesh,
@@ -85,9 +84,9 @@ def test_recovers_world_motion(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
-    clips, objects, _ = fixture_round_trip("hodome", body_models_root, tmp_path / "HODome", fps=60.0, n_betas=10)
-    errors = round_trip_errors(tmp_path / "HODome", clips, objects, body_models_root, _read(body_models_root))
+def test_fixture_clips_round_trip(library, body_models_root):
+    release = library("hodome")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
     report("hodome fixture", **errors)
     assert max(errors.values()) < TOLERANCE_M
 

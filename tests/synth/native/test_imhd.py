@@ -13,7 +13,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     layer,
     load_mesh,
@@ -102,9 +101,9 @@ def test_recovers_world_motion(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
-    clips, objects, _ = fixture_round_trip("imhd", body_models_root, tmp_path / "IMHD", fps=60.0)
-    errors = round_trip_errors(tmp_path / "IMHD", clips, objects, body_models_root, _read(body_models_root))
+def test_fixture_clips_round_trip(library, body_models_root):
+    release = library("imhd")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
     report("imhd fixture", **errors)
     assert max(errors.values()) < TOLERANCE_M
 

@@ -11,7 +11,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     layer,
     load_mesh,
@@ -98,15 +97,14 @@ def test_recovers_world_motion(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
+def test_fixture_clips_round_trip(library, body_models_root):
     """The library's hands need not lie in the PCA-12 span: the layout carries their
     least-squares fit, which is what must come back."""
-    truth, objects, fit_change = fixture_round_trip("intercap", body_models_root, tmp_path / "InterCap", fps=30.0, n_betas=10,
-                                                    pca_comps=12)
-    errors = round_trip_errors(tmp_path / "InterCap", truth, objects, body_models_root, _read(body_models_root))
-    residual = max(max(e["notes"].values()) for e in manifest(tmp_path / "InterCap")["clips"])
-    report("intercap fixture", hand_pca_fit_change_rad=fit_change, writer_pca_residual_rad=residual, **errors)
-    assert abs(residual - fit_change) < 1e-6
+    release = library("intercap")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
+    residual = max(max(e["notes"].values()) for e in manifest(release.root)["clips"])
+    report("intercap fixture", hand_pca_fit_change_rad=release.hand_fit_change_rad, writer_pca_residual_rad=residual, **errors)
+    assert abs(residual - release.hand_fit_change_rad) < 1e-6
     assert max(errors.values()) < TOLERANCE_M
 
 

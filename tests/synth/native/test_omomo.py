@@ -14,7 +14,6 @@ from pipeline.synth.native import write_source
 from .conftest import (
     TOLERANCE_M,
     box,
-    fixture_round_trip,
     forward,
     layer,
     load_mesh,
@@ -126,9 +125,9 @@ def test_z_up(written, body_models_root):
 
 
 @pytest.mark.slow
-def test_fixture_clips_round_trip(tmp_path, body_models_root):
-    clips, objects, _ = fixture_round_trip("omomo", body_models_root, tmp_path / "omomo", fps=30.0)
-    errors = round_trip_errors(tmp_path / "omomo", clips, objects, body_models_root, _read(body_models_root),
+def test_fixture_clips_round_trip(library, body_models_root):
+    release = library("omomo")
+    errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root),
                                flat_hands=True, nearest=True)
     report("omomo fixture", **errors)
     assert max(errors.values()) < TOLERANCE_M
