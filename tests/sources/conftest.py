@@ -1,6 +1,7 @@
-"""Fixtures for the adapter tests: synthetic body models, each source's SYNTHETIC native
-layout (written by ``pipeline.synth.native``), the truth to compare against, and a runner
-for the real ingest stage.
+"""Fixtures for the adapter tests: each source's SYNTHETIC native layout (written by
+``pipeline.synth.native``, from hand-made clips or the motion library's, the latter shared
+with the writer tests through tests/native_release.py), the truth to compare against
+(posed through the library's own world change and smplx), and runners for the real stages.
 
 The adapters never import ``pipeline.synth``; only these tests do, to build inputs and the
 truth the adapters' output is checked against.
@@ -10,26 +11,29 @@ from __future__ import annotations
 
 import shutil
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 import typer
 import yaml
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
-from pipeline.body.models import body_layer, hand_pca
+from pipeline.body.forward import body_vertices, rest_pelvis
+from pipeline.body.models import hand_pca
+from pipeline.motion.world import frame_object_vertices, transform_sequence
 from pipeline.sources.base import BodyModels, NativeSequence
 from pipeline.store import StageReader
 from pipeline.synth.clip import SynthClip
-from pipeline.synth.native import carried, write_source
 from pipeline.synth.native import chairs as synth_chairs
+from pipeline.synth.native import write_source
 from pipeline.synth.objects import CHAIR_PART_NAMES, chair_parts, object_mesh
+from tests.native_release import FPS, TOLERANCE_M, Payload, layer, library_release, report  # noqa: F401
 
-TOLERANCE_M = 1e-3
+# TOLERANCE_M, Payload, report: for the tests
+
 # CHAIRS ships no gender: the fixture writer picks one (the adapter's `gender` option reads it)
 CHAIRS_GENDER = synth_chairs.GENDER
 CAMERA_SOURCES = ("behave", "intercap", "chairs")  # arbitrary camera tilt, yaw and offset
@@ -44,80 +48,43 @@ def body_models(body_models_root) -> BodyModels:
     return BodyModels(str(body_models_root))
 
 
-_LAYERS: dict[tuple, torch.nn.Module] = {}
+# ------------------------------------------------------------------------ posing and fitting
 
 
-def layer(root: Path, family: str, gender: str, num_betas: int, v_template: np.ndarray | None = None):
-    """A float64 body_layer (full hands, flat hand mean), cached per model and template."""
-    key = (str(root), family, gender, num_betas, None if v_template is None else v_template.tobytes())
-    if key not in _LAYERS:
-        _LAYERS[key] = body_layer(root, family, gender, num_betas=num_betas, v_template=v_template,
-                                  dtype=torch.float64)
-    return _LAYERS[key]
+def posed(frames: dict, betas: np.ndarray, family: str, gender: str, root: Path, template: np.ndarray,
+          world_to_yup: np.ndarray, v_template: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Body (T,V,3) and object (T,N,3) vertices of contract ``frames`` (with ``object/scale``
+    where they have it), turned by ``world_to_yup`` (3,3) through the library's own world
+    change (smplx turns the body about its rest pelvis J0); ``betas`` (B<=16,)."""
+    model = layer(root, family, gender, 16, v_template)
+    betas16 = np.zeros(16)
+    betas16[: betas.shape[0]] = betas
+    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(model, betas16))
+    return body_vertices(model, frames, betas16), frame_object_vertices(template, frames)
 
 
-def pose_body(model, *, betas, transl, global_orient, body_pose, left_hand_pose, right_hand_pose) -> np.ndarray:
-    """Vertices (T,V,3) of a body_layer; betas (k,), the rest per frame."""
-    t = transl.shape[0]
-    f64 = partial(torch.as_tensor, dtype=torch.float64)
-    inputs = dict(
-        betas=f64(np.tile(betas[: model.num_betas], (t, 1))), transl=f64(transl),
-        global_orient=f64(global_orient), body_pose=f64(body_pose.reshape(t, -1)),
-        left_hand_pose=f64(left_hand_pose.reshape(t, -1)), right_hand_pose=f64(right_hand_pose.reshape(t, -1)),
-    )
-    if model.name() == "SMPL-X":
-        inputs.update({k: torch.zeros(t, 3, dtype=torch.float64) for k in ("jaw_pose", "leye_pose", "reye_pose")})
-        inputs["expression"] = torch.zeros(t, model.num_expression_coeffs, dtype=torch.float64)
-    with torch.no_grad():
-        return model(**inputs).vertices.numpy()
-
-
-def rest_pelvis(model, betas: np.ndarray) -> np.ndarray:
-    """The rest pelvis joint J0 (3,) of a layer for ``betas``."""
-    with torch.no_grad():
-        b = torch.as_tensor(betas[: model.num_betas], dtype=torch.float64)[None]
-        return model(betas=b).joints[0, 0].numpy()
-
-
-# ------------------------------------------------------------------------ posing the adapter output
+def clip_frames(clip: SynthClip, frames, hands: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+    """The clip's contract frame arrays at clip ``frames``; ``hands`` (left, right) (T,15,3)
+    replace its hand poses (for layouts that carry other ones)."""
+    idx = np.asarray(frames)
+    left, right = hands if hands is not None else (clip.left_hand_pose[idx], clip.right_hand_pose[idx])
+    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
+            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": left, "body/right_hand_pose": right,
+            "object/rotation": clip.object_rotation[idx], "object/translation": clip.object_translation[idx]}
 
 
 def adapter_vertices(seq: NativeSequence, world_to_yup: np.ndarray, root: Path, template: np.ndarray,
                      v_template: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Body (T,V,3) and object (T,N,3) vertices of a NativeSequence, brought to y-up by
-    rotating its parameters with ``world_to_yup`` (R): ``global_orient' = R * orient``,
-    ``transl' = R @ (transl + J0) - J0`` (smplx turns the body about its rest pelvis J0),
-    object ``rotation' = R * rotation``, ``translation' = R @ translation``."""
-    n_betas = max(int(seq.betas.shape[0]), 1)
-    betas = np.zeros(n_betas)
-    betas[: seq.betas.shape[0]] = seq.betas
-    model = layer(root, seq.body_model, seq.gender, n_betas, v_template)
-    r = Rotation.from_matrix(world_to_yup)
-    j0 = rest_pelvis(model, betas)
-    f = seq.frames
-    body = pose_body(
-        model, betas=betas, transl=(f["body/transl"] + j0) @ world_to_yup.T - j0,
-        global_orient=(r * Rotation.from_rotvec(f["body/global_orient"])).as_rotvec(),
-        body_pose=f["body/body_pose"], left_hand_pose=f["body/left_hand_pose"],
-        right_hand_pose=f["body/right_hand_pose"],
-    )
-    rot = (r * Rotation.from_rotvec(f["object/rotation"])).as_matrix()
-    obj = np.einsum("tij,nj->tni", rot, template) + (f["object/translation"] @ world_to_yup.T)[:, None]
-    return body, obj
+    """Body (T,V,3) and object (T,N,3) vertices of a NativeSequence brought to y-up."""
+    return posed(seq.frames, seq.betas, seq.body_model, seq.gender, root, template, world_to_yup, v_template)
 
 
 def truth_vertices(clip: SynthClip, frames, root: Path, template: np.ndarray,
                    hands: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The clip's clean world body (T,V,3) and object (T,N,3) vertices at clip ``frames``;
     ``hands`` replaces the clip's hand poses (for layouts that carry none)."""
-    idx = np.asarray(frames)
-    model = layer(root, clip.body_model, clip.gender, clip.betas.shape[0])
-    left, right = hands if hands is not None else (clip.left_hand_pose[idx], clip.right_hand_pose[idx])
-    body = pose_body(model, betas=clip.betas, transl=clip.transl[idx], global_orient=clip.global_orient[idx],
-                     body_pose=clip.body_pose[idx], left_hand_pose=left, right_hand_pose=right)
-    rot = Rotation.from_rotvec(clip.object_rotation[idx]).as_matrix()
-    obj = np.einsum("tij,nj->tni", rot, template) + clip.object_translation[idx][:, None]
-    return body, obj
+    return posed(clip_frames(clip, frames, hands), clip.betas, clip.body_model, clip.gender, root, template,
+                 np.eye(3))
 
 
 @dataclass
@@ -129,17 +96,22 @@ class Fit:
     body_error_m: float  # largest vertex distance after the fit
     object_error_m: float
     tilt_deg: float  # angle between the fitted rotation's image of +y and +y
+    turn_deg: float  # the fitted rotation's turn about +y
 
     def __str__(self) -> str:
         return (f"body {self.body_error_m * 1e3:.4f} mm, object {self.object_error_m * 1e3:.4f} mm, "
-                f"tilt {self.tilt_deg:.2f} deg")
+                f"tilt {self.tilt_deg:.2f} deg, turn {self.turn_deg:.2f} deg")
 
 
-def fit_rigid(ours: tuple[np.ndarray, np.ndarray], truth: tuple[np.ndarray, np.ndarray], yaw_only: bool) -> Fit:
+def fit_rigid(ours: tuple[np.ndarray, np.ndarray], truth: tuple[np.ndarray, np.ndarray], yaw_only: bool,
+              nearest: bool = False) -> Fit:
     """Least-squares rotation (about y only, or free) and translation taking our body and
-    object points onto the truth's (Kabsch over all vertices of all frames)."""
-    a = np.concatenate([ours[0].reshape(-1, 3), ours[1].reshape(-1, 3)])
-    b = np.concatenate([truth[0].reshape(-1, 3), truth[1].reshape(-1, 3)])
+    object points onto the truth's (Kabsch over all vertices of all frames). ``nearest``:
+    our object vertices are not the truth's (a template split in parts): the fit is from the
+    body alone and the object error is each of our vertices' distance to the nearest truth vertex."""
+    pairs = [(ours[0], truth[0])] if nearest else list(zip(ours, truth, strict=True))
+    a = np.concatenate([x.reshape(-1, 3) for x, _ in pairs])
+    b = np.concatenate([y.reshape(-1, 3) for _, y in pairs])
     ca, cb = a.mean(0), b.mean(0)
     h = (a - ca).T @ (b - cb)
     if yaw_only:
@@ -154,21 +126,14 @@ def fit_rigid(ours: tuple[np.ndarray, np.ndarray], truth: tuple[np.ndarray, np.n
     def err(x, y):
         return float(np.linalg.norm(x @ rot.T + t - y, axis=-1).max())
 
+    if nearest:
+        moved = ours[1] @ rot.T + t
+        object_error = max(float(cKDTree(w).query(m)[0].max()) for m, w in zip(moved, truth[1], strict=True))
+    else:
+        object_error = err(ours[1], truth[1])
     tilt = float(np.degrees(np.arccos(np.clip(rot[1, 1], -1.0, 1.0))))
-    return Fit(rot, t, err(ours[0], truth[0]), err(ours[1], truth[1]), tilt)
-
-
-def pca_span_hands(clip: SynthClip, frames, root: Path, n_comps: int) -> tuple[np.ndarray, np.ndarray]:
-    """The clip's hands (T,15,3) at ``frames`` as a PCA-``n_comps`` layout can carry them:
-    the least-squares projection of ``hand - mean`` onto the model's first components."""
-    idx = np.asarray(frames)
-    lc, lm, rc, rm = hand_pca(root, clip.body_model, clip.gender)
-    out = []
-    for pose, comps, mean in ((clip.left_hand_pose, lc, lm), (clip.right_hand_pose, rc, rm)):
-        rel = pose[idx].reshape(len(idx), 45) - mean
-        coeffs = np.linalg.lstsq(comps[:n_comps].T, rel.T, rcond=None)[0].T
-        out.append((coeffs @ comps[:n_comps] + mean).reshape(-1, 15, 3))
-    return out[0], out[1]
+    turn = float(np.degrees(np.arctan2(rot[0, 2], rot[0, 0])))
+    return Fit(rot, t, err(ours[0], truth[0]), object_error, tilt, turn)
 
 
 def compare_with_truth(fixture: NativeFixture, adapter, body_models: BodyModels, root: Path, truth_hands=None) -> list[tuple[str, Fit]]:
@@ -213,19 +178,6 @@ class NativeFixture:
         raise KeyError(f"no written clip for item {item}")
 
 
-FIXTURE_FPS = {"grab": 120.0, "behave": 30.0, "intercap": 30.0, "chairs": 10.0}
-
-
-def _fixture_clips(source: str, root: Path, library: bool) -> list[SynthClip]:
-    """Hand-made clips (fast, the default), or the synthetic motion library's clips for
-    ``source`` (``pipeline.synth.motions``: long clips, for the slow tests)."""
-    if not library:
-        return _hand_made_clips(source, root)
-    motions = pytest.importorskip("pipeline.synth.motions")
-    # reduced to what the format carries (betas it stores, PCA hands), as synth-sources writes them
-    return [carried(source, spec.sample(FIXTURE_FPS[source], root), root) for spec in motions.fixture_clips(source)]
-
-
 def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
     plan = {
         "grab": [("male", "mug", "lift", 30), ("female", "apple", "pass", 26), ("male", "toothpaste", "use", 24)],
@@ -259,7 +211,7 @@ def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
         transl = np.concatenate([0.8 * t + i * 0.3, 0.9 + wave(1, 0.03), 0.4 * t], axis=1)
         clips.append(SynthClip(
             name=f"{source}-{i}", subject=f"{source}-subject-{i}", gender=gender, body_model=family,
-            betas=betas, fps=FIXTURE_FPS[source], transl=transl, global_orient=orient.as_rotvec(),
+            betas=betas, fps=FPS[source], transl=transl, global_orient=orient.as_rotvec(),
             body_pose=wave(63, 0.25).reshape(n, 21, 3), left_hand_pose=left, right_hand_pose=right,
             object_name=obj, object_rotation=Rotation.from_rotvec(wave(3, 1.2)).as_rotvec(),
             object_translation=transl + np.array([0.1, 0.05, 0.4]) + wave(3, 0.05),
@@ -283,16 +235,21 @@ _FIXTURES: dict[tuple[str, bool], NativeFixture] = {}
 @pytest.fixture(scope="session")
 def native_fixture(tmp_path_factory, body_models_root):
     """``native_fixture(source, library=False)`` -> the source's SYNTHETIC release, written
-    once per session from hand-made clips (or the motion library's)."""
+    once per session from hand-made clips, or the motion library's (shared with the writer
+    tests; its clips are the truth each layout can carry, see tests/native_release.py)."""
 
     def build(source: str, library: bool = False) -> NativeFixture:
         key = (source, library)
+        if key not in _FIXTURES and library:
+            release = library_release(source, body_models_root, tmp_path_factory)
+            templates = {n: _truth_template(source, n)[1] for n in release.objects if n != "table"}
+            _FIXTURES[key] = NativeFixture(source, release.root, release.truth, release.written, templates)
         if key not in _FIXTURES:
-            clips = _fixture_clips(source, body_models_root, library)
+            clips = _hand_made_clips(source, body_models_root)
             objects, templates = {}, {}
             for clip in clips:
                 objects[clip.object_name], templates[clip.object_name] = _truth_template(source, clip.object_name)
-            root = tmp_path_factory.mktemp(f"native-{source}{'-library' if library else ''}") / source
+            root = tmp_path_factory.mktemp(f"native-{source}") / source
             written = write_source(source, clips, objects, body_models_root, root)
             _FIXTURES[key] = NativeFixture(source, root, {c.name: c for c in clips}, written, templates)
         return _FIXTURES[key]
@@ -378,11 +335,6 @@ def copy_tree(src: Path, dst: Path) -> Path:
     return dst
 
 
-def report(source: str, **figures) -> None:
-    """Print a test's figures on one line (``pytest -s`` shows them)."""
-    print(f"[{source}] " + ", ".join(f"{k}={v}" for k, v in figures.items()))
-
-
 # ------------------------------------------------------------------------ breaking inputs
 
 
@@ -403,18 +355,6 @@ def truncate(path: Path, keep: float = 0.5) -> None:
     """Cut a file to a fraction of its bytes (a broken download)."""
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)])
-
-
-class Payload:
-    """Unpickling this runs ``touch <target>``: what a malicious data file would do."""
-
-    def __init__(self, target: Path):
-        self.target = str(target)
-
-    def __reduce__(self):
-        import os
-
-        return os.system, (f"touch {self.target}",)
 
 
 def assert_source_error(err, file_part: str, field_part: str) -> None:

@@ -19,7 +19,6 @@ from tests.sources.conftest import (
     check_counts,
     compare_with_truth,
     copy_tree,
-    pca_span_hands,
     save_npz,
     stage_rejects,
     truncate,
@@ -58,13 +57,10 @@ def test_matches_synthetic_truth(fixture, body_models, body_models_root):
 @pytest.mark.slow
 def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
     """The library's clips carry hands outside GRAB's 24-component span: the truth is posed
-    with their projection onto it (what the layout can hold)."""
+    with their projection onto it (what the layout can hold), shorter clips as
+    tests/native_release.py says."""
     fixture = native_fixture(SOURCE, library=True)
-
-    def span(clip, written, seq):
-        return pca_span_hands(clip, written.frames, body_models_root, seq.extra["n_comps"])
-
-    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root, span):
+    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 

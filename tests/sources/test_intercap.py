@@ -19,7 +19,6 @@ from tests.sources.conftest import (
     check_counts,
     compare_with_truth,
     copy_tree,
-    pca_span_hands,
     stage_rejects,
     truncate,
 )
@@ -53,12 +52,10 @@ def test_matches_synthetic_truth(fixture, body_models, body_models_root):
 
 @pytest.mark.slow
 def test_matches_motion_library_truth(native_fixture, body_models, body_models_root):
+    """The truth is posed with the library hands' projection onto InterCap's 12-component
+    span (what the layout can hold)."""
     fixture = native_fixture(SOURCE, library=True)
-
-    def span(clip, written, seq):
-        return pca_span_hands(clip, written.frames, body_models_root, seq.extra["n_comps"])
-
-    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root, span):
+    for item, fit in compare_with_truth(fixture, get_adapter(SOURCE), body_models, body_models_root):
         assert fit.body_error_m < TOLERANCE_M and fit.object_error_m < TOLERANCE_M, (item, fit)
 
 
