@@ -2,96 +2,48 @@
 written as the NeuralDome toolbox writes them pose as its EasyMocap model does, and bad
 input is named and rejected item by item.
 
-Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models``, ``run_ingest`` and the truth helpers come from this folder's conftest.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import shutil
 import tarfile
-from functools import lru_cache, partial
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
-import smplx
 import torch
 import trimesh
 from scipy.spatial.transform import Rotation
 
 from pipeline.body.forward import body_vertices, rest_pelvis
-from pipeline.motion.world import object_vertices, transform_sequence
+from pipeline.motion.world import object_vertices
 from pipeline.sources.base import BodyModels, SourceError
 from pipeline.sources.common import read_mesh
 from pipeline.sources.hodome import ADAPTER, HODomeAdapter
-from pipeline.synth.native import write_source
-from pipeline.synth.objects import object_mesh
+from tests.sources.conftest import (
+    TOLERANCE_M,
+    Payload,
+    adapter_vertices,
+    copy_tree,
+    fit_rigid,
+    layer,
+    library_release,
+    report,
+    truth_vertices,
+)
 
 FPS = 60.0
-STRIDE = 4  # compare every 4th frame: the release keeps every frame of the clip
-TOLERANCE_M = 1e-3
 
 
-# ------------------------------------------------------------------ fixtures and truth
-
-
-@lru_cache(maxsize=8)
-def _layer(root: str, family: str, gender: str, **kwargs):
-    options = dict(use_pca=False, flat_hand_mean=True, num_betas=16) | kwargs
-    return smplx.create(root, model_type=family, gender=gender, ext="npz", dtype=torch.float64, **options)
-
-
-def _betas16(betas: np.ndarray) -> np.ndarray:
-    out = np.zeros(16)
-    out[: betas.shape[0]] = betas
-    return out
-
-
-def _posed(frames: dict, betas: np.ndarray, family: str, gender: str, models: Path, template: np.ndarray,
-           world_to_yup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body (T,V,3) and object (T,N,3) vertices of contract frames, turned by ``world_to_yup``."""
-    layer = _layer(str(models), family, gender)
-    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
-    body = body_vertices(layer, frames, betas)
-    return body, object_vertices(template, frames["object/rotation"], frames["object/translation"])
-
-
-def _clip_frames(clip, idx: np.ndarray) -> dict:
-    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
-            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": clip.left_hand_pose[idx],
-            "body/right_hand_pose": clip.right_hand_pose[idx], "object/rotation": clip.object_rotation[idx],
-            "object/translation": clip.object_translation[idx]}
-
-
-def _fit_about_vertical(ours: tuple, truth: tuple) -> tuple[float, float, float]:
-    """Least-squares turn about +y and shift taking ours onto truth: (body, object) largest
-    vertex errors (m) and the turn (deg)."""
-    a = np.concatenate([x.reshape(-1, 3) for x in ours])
-    b = np.concatenate([x.reshape(-1, 3) for x in truth])
-    h = (a - a.mean(0)).T @ (b - b.mean(0))
-    angle = np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2])
-    rot = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
-    shift = b.mean(0) - rot @ a.mean(0)
-    errors = [float(np.linalg.norm(x @ rot.T + shift - y, axis=-1).max()) for x, y in zip(ours, truth, strict=True)]
-    return errors[0], errors[1], float(np.degrees(angle))
-
-
-@pytest.fixture(scope="session")
-def release(tmp_path_factory, body_models_root):
-    """The SYNTHETIC HODome release of the fixture clips: (root, clips by name, written, meshes)."""
-    from pipeline.synth.motions import fixture_clips
-
-    clips = []
-    for spec in fixture_clips("hodome"):
-        clip = spec.sample(FPS, body_models_root)
-        betas = clip.betas.copy()
-        betas[10:] = 0.0  # the release stores 10 betas
-        clips.append(dataclasses.replace(clip, betas=betas))
-    meshes = {c.object_name: object_mesh("hodome", c.object_name) for c in clips}
-    root = tmp_path_factory.mktemp("hodome-release") / "hodome"
-    written = write_source("hodome", clips, meshes, body_models_root, root)
-    return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
+@pytest.fixture(scope="module")
+def release(body_models_root, tmp_path_factory):
+    """The SYNTHETIC HODome release of the motion library's clips, shared with the writer
+    tests (read-only; tests/native_release.py): (root, clips by name, written, meshes)."""
+    r = library_release("hodome", body_models_root, tmp_path_factory)
+    return r.root, r.clips, r.written_by_name(), r.objects
 
 
 def test_release_matches_synthetic_truth(release, body_models_root, body_models):
@@ -107,16 +59,13 @@ def test_release_matches_synthetic_truth(release, body_models_root, body_models)
         assert (seq.subject, seq.object, seq.gender, seq.body_model, seq.fps) == (
             seq.name.split("_")[0], clip.object_name, "neutral", "smplx", FPS)
         assert seq.n_frames == len(w.frames) and seq.frame_times is None
-        idx = np.arange(0, seq.n_frames, STRIDE)
-        ours = _posed({k: v[idx] for k, v in seq.frames.items()}, _betas16(seq.betas), "smplx", "neutral",
-                      body_models_root, templates[seq.object].vertices, ADAPTER.world_to_yup)
-        truth = _posed(_clip_frames(clip, np.asarray(w.frames)[idx]), clip.betas, "smplx", "neutral",
-                       body_models_root, np.asarray(meshes[clip.object_name].vertices), np.eye(3))
-        body_err, obj_err, turn = _fit_about_vertical(ours, truth)
-        print(f"[hodome] {item}: {seq.n_frames} frames, body {body_err * 1e3:.4f} mm, "
-              f"object {obj_err * 1e3:.4f} mm, turn {turn:.3f} deg")
+        ours = adapter_vertices(seq, ADAPTER.world_to_yup, body_models_root, templates[seq.object].vertices)
+        truth = truth_vertices(clip, w.frames, body_models_root, np.asarray(meshes[clip.object_name].vertices))
+        fit = fit_rigid(ours, truth, yaw_only=True)
+        report("hodome", item=item, frames=seq.n_frames, fit=str(fit))
+        body_err, obj_err = fit.body_error_m, fit.object_error_m
         worst = max(worst, body_err, obj_err)
-    print(f"[hodome] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f}")
+    report("hodome", sequences=len(items), max_vertex_error_mm=f"{worst * 1e3:.4f}")
     assert worst < TOLERANCE_M
 
 
@@ -129,7 +78,7 @@ def test_templates_are_centred_file_vertices(release):
 
 
 def test_template_inside_a_tar_archive(release, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     name = sorted(p.name for p in (root / "scaned_object").iterdir())[0]
     folder = root / "scaned_object" / name
     with tarfile.open(root / "scaned_object" / f"{name}.tar", "w") as tar:
@@ -156,7 +105,7 @@ def _save(path: Path, arrays: dict) -> None:
 
 
 def test_frame_ids_with_gaps_index_the_object(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     name = sorted(release[2])[0]
     body = _npz(root / "smplx" / f"{name}.npz")
     keep = np.r_[0:10, 15:40]
@@ -216,11 +165,11 @@ def _easymocap_vertices(models: Path, width: int, poses: np.ndarray, betas: np.n
     90 = root, body, 12 PCA coefficients per hand (``SMPLlayer.extend_pose``)."""
     n = poses.shape[0]
     if width == 156:
-        model = _layer(str(models), "smplh", "neutral")
+        model = layer(models, "smplh", "neutral")
         root, body, left, right = poses[:, :3], poses[:, 3:66], poses[:, 66:111], poses[:, 111:]
     else:
         k = 12 if width == 90 else (0 if hands is None else hands.shape[1] // 2)
-        model = _layer(str(models), "smplh", "neutral", use_pca=True, num_pca_comps=max(k, 1), flat_hand_mean=False)
+        model = layer(models, "smplh", "neutral", use_pca=True, num_pca_comps=max(k, 1), flat_hand_mean=False)
         if width == 90:
             root, body, left, right = poses[:, :3], poses[:, 3:66], poses[:, 66:78], poses[:, 78:]
         else:
@@ -255,7 +204,7 @@ def _toolbox_legacy_release(tmp_path: Path, models: Path, width: int = 156, hand
     rh = Rotation.random(n, random_state=3).as_rotvec()
     th_raw = rng.normal(0, 1, (n, 3))
     expected = _easymocap_vertices(models, width, poses, betas, rh, th_raw, hands)
-    j0 = rest_pelvis(_layer(str(models), "smplh", "neutral"), betas)  # lbs(..., only_shape=True) joint 0
+    j0 = rest_pelvis(layer(models, "smplh", "neutral"), betas)  # lbs(..., only_shape=True) joint 0
     th = th_raw if raw_th else th_raw - j0 + np.einsum("tij,j->ti", Rotation.from_rotvec(rh).as_matrix(), j0)
     root = tmp_path / f"hodome-legacy-{width}"
     root.mkdir()
@@ -279,7 +228,7 @@ def _toolbox_legacy_release(tmp_path: Path, models: Path, width: int = 156, hand
 def _legacy_errors(seq, models: Path, expected: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
     """Largest vertex and joint distances (m) of an adapter sequence, posed by smplx (full
     hands on the flat mean, 16 betas), from the toolbox's vertices and joints."""
-    verts, joints = body_vertices(_layer(str(models), "smplh", "neutral"), seq.frames, seq.betas, joints=True)
+    verts, joints = body_vertices(layer(models, "smplh", "neutral"), seq.frames, seq.betas, joints=True)
     n_joints = expected[1].shape[1]
     return (float(np.linalg.norm(verts - expected[0], axis=-1).max()),
             float(np.linalg.norm(joints[:, :n_joints] - expected[1], axis=-1).max()))
@@ -353,7 +302,7 @@ def test_object_rotation_transposed_option(tmp_path, legacy_models):
 
 def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, body_models, release):
     legacy, _, _ = _toolbox_legacy_release(tmp_path, body_models_root)
-    shutil.copytree(release[0] / "smplx", legacy / "smplx")
+    copy_tree(release[0] / "smplx", legacy / "smplx")
     both = ADAPTER.items(legacy)
     assert f"smplh/{LEGACY_SEQ}.npz" in both and all(i.startswith(("smplx/", "smplh/")) for i in both)
     assert HODomeAdapter.with_options({"layout": "smplh"}).items(legacy) == [f"smplh/{LEGACY_SEQ}.npz"]
@@ -364,21 +313,9 @@ def test_layout_option_picks_the_body_folder(tmp_path, body_models_root, body_mo
 # ------------------------------------------------------------------ bad input
 
 
-class _Payload:
-    """Unpickling this would run ``touch <target>``."""
-
-    def __init__(self, target: Path):
-        self.target = str(target)
-
-    def __reduce__(self):
-        import os
-
-        return os.system, (f"touch {self.target}",)
-
-
 def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[str, tuple[str, str]]]:
     """A copy of the release plus one broken sequence per case: item -> (file part, field)."""
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     base = sorted(release[2])[0]
     obj = base.split("_")[-1]
     body, pose = _npz(root / "smplx" / f"{base}.npz"), _npz(root / "object" / f"{base}.npz")
@@ -407,7 +344,7 @@ def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[st
     path = root / "smplx" / f"subject97_{obj}.npz"
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])  # truncated download
     evil = np.empty((), dtype=object)
-    evil[()] = _Payload(pwned)
+    evil[()] = Payload(pwned)
     add(8, {**body, "gender": evil}, pose, "smplx/{name}.npz", "pickle")
     return root, cases
 
@@ -431,7 +368,7 @@ def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
 
 
 def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     name = sorted(release[2])[0]
     body = _npz(root / "smplx" / f"{name}.npz")
     _save(root / "smplx" / f"{name}.npz", {**body, "body_pose": body["body_pose"][:, :62]})
@@ -442,11 +379,11 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
 
 
 def test_malicious_pickle_is_refused_and_never_runs(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     name = sorted(release[2])[0]
     pwned = tmp_path / "pwned"
     evil = np.empty((), dtype=object)
-    evil[()] = _Payload(pwned)
+    evil[()] = Payload(pwned)
     body = _npz(root / "smplx" / f"{name}.npz")
     _save(root / "smplx" / f"{name}.npz", {**body, "gender": evil})
     with pytest.raises(SourceError) as err:
@@ -456,7 +393,7 @@ def test_malicious_pickle_is_refused_and_never_runs(release, body_models, tmp_pa
 
 
 def test_unreadable_template_is_named(release, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "hodome")
+    root = copy_tree(release[0], tmp_path / "hodome")
     name = sorted(p.name for p in (root / "scaned_object").iterdir())[0]
     (root / "scaned_object" / name / f"{name}_face1000.obj").write_text("v 0 0 0\n")
     with pytest.raises(SourceError) as err:

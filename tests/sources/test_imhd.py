@@ -1,83 +1,42 @@
 """IMHD adapter: the SYNTHETIC release (per-date worlds, some z-up) matches its clips' truth
 once each sequence's detected up axis is applied, and bad input is named and rejected.
 
-Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models``, ``run_ingest`` and the truth helpers come from this folder's conftest.
 """
 
 from __future__ import annotations
 
 import pickle
 import shutil
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pytest
-import smplx
-import torch
 from scipy.spatial.transform import Rotation
 
-from pipeline.body.forward import body_vertices, rest_pelvis
 from pipeline.io.safe_pickle import load_pickle
-from pipeline.motion.world import object_vertices, transform_sequence
 from pipeline.sources.base import SourceError
 from pipeline.sources.imhd import ADAPTER, AXES, IMHDAdapter
-from pipeline.synth.native import write_source
-from pipeline.synth.objects import object_mesh
+from tests.sources.conftest import (
+    TOLERANCE_M,
+    Payload,
+    adapter_vertices,
+    copy_tree,
+    fit_rigid,
+    library_release,
+    report,
+    truth_vertices,
+)
 
 FPS = 60.0
-STRIDE = 3
-TOLERANCE_M = 1e-3
 
 
-# ------------------------------------------------------------------ fixtures and truth
-
-
-@lru_cache(maxsize=2)
-def _layer(root: str):
-    return smplx.create(root, model_type="smplh", gender="neutral", ext="npz", dtype=torch.float64, num_betas=16,
-                        use_pca=False, flat_hand_mean=True)
-
-
-def _posed(frames: dict, betas: np.ndarray, models: Path, template: np.ndarray,
-           world_to_yup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body (T,V,3) and object (T,N,3) vertices of contract frames, turned by ``world_to_yup``."""
-    layer = _layer(str(models))
-    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
-    body = body_vertices(layer, frames, betas)
-    return body, object_vertices(template, frames["object/rotation"], frames["object/translation"])
-
-
-def _clip_frames(clip, idx: np.ndarray) -> dict:
-    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
-            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": clip.left_hand_pose[idx],
-            "body/right_hand_pose": clip.right_hand_pose[idx], "object/rotation": clip.object_rotation[idx],
-            "object/translation": clip.object_translation[idx]}
-
-
-def _fit_about_vertical(ours: tuple, truth: tuple) -> tuple[float, float, float]:
-    """Least-squares turn about +y and shift taking ours onto truth: (body, object) largest
-    vertex errors (m) and the turn (deg)."""
-    a = np.concatenate([x.reshape(-1, 3) for x in ours])
-    b = np.concatenate([x.reshape(-1, 3) for x in truth])
-    h = (a - a.mean(0)).T @ (b - b.mean(0))
-    angle = np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2])
-    rot = Rotation.from_rotvec([0.0, angle, 0.0]).as_matrix()
-    shift = b.mean(0) - rot @ a.mean(0)
-    errors = [float(np.linalg.norm(x @ rot.T + shift - y, axis=-1).max()) for x, y in zip(ours, truth, strict=True)]
-    return errors[0], errors[1], float(np.degrees(angle))
-
-
-@pytest.fixture(scope="session")
-def release(tmp_path_factory, body_models_root):
-    """The SYNTHETIC IMHD release of the fixture clips: (root, clips, written, meshes)."""
-    from pipeline.synth.motions import fixture_clips
-
-    clips = [spec.sample(FPS, body_models_root) for spec in fixture_clips("imhd")]
-    meshes = {c.object_name: object_mesh("imhd", c.object_name) for c in clips}
-    root = tmp_path_factory.mktemp("imhd-release") / "imhd"
-    written = write_source("imhd", clips, meshes, body_models_root, root)
-    return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
+@pytest.fixture(scope="module")
+def release(body_models_root, tmp_path_factory):
+    """The SYNTHETIC IMHD release of the motion library's clips, shared with the writer tests
+    (read-only; tests/native_release.py): (root, clips, written, meshes)."""
+    r = library_release("imhd", body_models_root, tmp_path_factory)
+    return r.root, r.clips, r.written_by_name(), r.objects
 
 
 def _part(name: str) -> tuple[str, int, int]:
@@ -103,17 +62,16 @@ def test_release_matches_synthetic_truth(release, body_models_root, body_models)
         native_up = np.asarray(w.world_to_native)[:3, :3] @ [0.0, 1.0, 0.0]
         assert np.allclose(AXES[seq.extra["up_axis"]], native_up, atol=1e-9), (seq.extra, native_up)
         axes.add(seq.extra["up_axis"])
-        idx = np.arange(0, seq.n_frames, STRIDE)
-        ours = _posed({k: v[idx] for k, v in seq.frames.items()}, seq.betas, body_models_root,
-                      templates[seq.object].vertices, np.asarray(seq.extra["world_to_yup"]))
-        truth = _posed(_clip_frames(clip, np.asarray(w.frames)[start + idx]), clip.betas, body_models_root,
-                       np.asarray(meshes[clip.object_name].vertices), np.eye(3))
-        body_err, obj_err, turn = _fit_about_vertical(ours, truth)
-        print(f"[imhd] {item}: {seq.n_frames} frames, up {seq.extra['up_axis']} (cos "
-              f"{seq.extra['up_cosine']:.3f}), body {body_err * 1e3:.4f} mm, object {obj_err * 1e3:.4f} mm, "
-              f"turn {turn:.1f} deg")
+        ours = adapter_vertices(seq, np.asarray(seq.extra["world_to_yup"]), body_models_root,
+                                templates[seq.object].vertices)
+        truth = truth_vertices(clip, np.asarray(w.frames)[start: end + 1], body_models_root,
+                               np.asarray(meshes[clip.object_name].vertices))
+        fit = fit_rigid(ours, truth, yaw_only=True)
+        report("imhd", item=item, frames=seq.n_frames, up=seq.extra["up_axis"],
+               up_cosine=f"{seq.extra['up_cosine']:.3f}", fit=str(fit))
+        body_err, obj_err = fit.body_error_m, fit.object_error_m
         worst = max(worst, body_err, obj_err)
-    print(f"[imhd] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f} up_axes={sorted(axes)}")
+    report("imhd", sequences=len(items), max_vertex_error_mm=f"{worst * 1e3:.4f}", up_axes=sorted(axes))
     assert worst < TOLERANCE_M
     assert len(axes) > 1  # the fixture's dates differ in their up axis
 
@@ -141,7 +99,7 @@ def _put(root: Path, rel: str, data) -> str:
 
 
 def test_tilted_body_is_rejected_in_auto_mode(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "imhd")
+    root = copy_tree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     data = _gt(root, item)
     tilt = Rotation.from_rotvec([np.pi / 4, 0.0, 0.0]) * Rotation.from_rotvec(data["smplPose"][:, :3])
@@ -155,7 +113,7 @@ def test_tilted_body_is_rejected_in_auto_mode(release, body_models, tmp_path):
 
 
 def test_bat_segments_use_the_baseball_template(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "imhd")
+    root = copy_tree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     date = Path(item).parts[1]
     obj = Path(item).parts[2].split("_")[2]
@@ -169,21 +127,9 @@ def test_bat_segments_use_the_baseball_template(release, body_models, tmp_path):
 # ------------------------------------------------------------------ bad input
 
 
-class _Payload:
-    """Unpickling this would run ``touch <target>``."""
-
-    def __init__(self, target: Path):
-        self.target = str(target)
-
-    def __reduce__(self):
-        import os
-
-        return os.system, (f"touch {self.target}",)
-
-
 def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[str, tuple[str, str]]]:
     """A copy of the release plus one broken sequence per case: item -> (file part, field)."""
-    root = shutil.copytree(release[0], tmp_path / "imhd")
+    root = copy_tree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     date, segment = Path(item).parts[1:3]
     good = _gt(root, item)
@@ -204,7 +150,7 @@ def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[st
     add(4, short | {"smplPose": short["smplPose"][:, :60]}, "smplPose")
     add(5, short, "object", segment="sub01_09_lamp")
     add(6, [1, 2, 3], "file")
-    add(7, {"smplPose": _Payload(pwned)}, "pickle")
+    add(7, {"smplPose": Payload(pwned)}, "pickle")
     add(8, short, "file")
     path = root / f"ground_truth/{date}/{segment}/98/gt_0_0_9.pkl"
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
@@ -232,7 +178,7 @@ def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
 
 
 def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "imhd")
+    root = copy_tree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     data = _gt(root, item)
     _put(root, item, data | {"smplHandPose": data["smplHandPose"][:, :80]})
@@ -243,10 +189,10 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
 
 
 def test_malicious_pickle_is_refused_and_never_runs(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "imhd")
+    root = copy_tree(release[0], tmp_path / "imhd")
     item = ADAPTER.items(root)[0]
     pwned = tmp_path / "pwned"
-    _put(root, item, {"smplPose": _Payload(pwned)})
+    _put(root, item, {"smplPose": Payload(pwned)})
     with pytest.raises(SourceError) as err:
         ADAPTER.read(root, item, body_models)
     assert err.value.field == "pickle" and "system" in str(err.value)

@@ -3,7 +3,7 @@ two-part objects); sequences laid out as the official loader reads them, with a 
 varies per frame and per sequence, pose as it poses them after ingest and align; text is
 kept; bad input is named and rejected item by item.
 
-Fixtures ``body_models_root``, ``body_models`` and ``run_ingest`` come from this folder's conftest.
+Fixtures ``body_models``, ``run_ingest`` and the truth helpers come from this folder's conftest.
 """
 
 from __future__ import annotations
@@ -11,105 +11,56 @@ from __future__ import annotations
 import dataclasses
 import json
 import shutil
-from functools import lru_cache
 from pathlib import Path
 
 import joblib
 import numpy as np
 import pytest
-import smplx
 import torch
 import trimesh
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from pipeline.body.forward import body_vertices, rest_pelvis
+from pipeline.body.forward import rest_pelvis
 from pipeline.io.safe_pickle import load_pickle
-from pipeline.motion.world import frame_object_vertices, transform_sequence
+from pipeline.motion.world import frame_object_vertices
 from pipeline.sources.base import SourceError
 from pipeline.sources.common import Z_UP_TO_Y_UP
 from pipeline.sources.omomo import ADAPTER, OMOMOAdapter
 from pipeline.store import StageReader
 from pipeline.synth.native import write_source
 from pipeline.synth.objects import object_mesh
+from tests.sources.conftest import (
+    TOLERANCE_M,
+    Payload,
+    adapter_vertices,
+    copy_tree,
+    fit_rigid,
+    layer,
+    library_release,
+    report,
+    truth_vertices,
+)
 
 FPS = 30.0
-STRIDE = 2
-TOLERANCE_M = 1e-3
 TRAIN = "train_diffusion_manip_seq_joints24.p"
 
 
-# ------------------------------------------------------------------ fixtures and truth
+@pytest.fixture(scope="module")
+def release(body_models_root, tmp_path_factory):
+    """The SYNTHETIC OMOMO release of the motion library's clips, shared with the writer tests
+    (read-only; tests/native_release.py): (root, clips, written, meshes)."""
+    r = library_release("omomo", body_models_root, tmp_path_factory)
+    return r.root, r.clips, r.written_by_name(), r.objects
 
 
-@lru_cache(maxsize=8)
-def _layer(root: str, family: str, gender: str):
-    return smplx.create(root, model_type=family, gender=gender, ext="npz", dtype=torch.float64, num_betas=16,
-                        use_pca=False, flat_hand_mean=True)
-
-
-def _posed(frames: dict, betas: np.ndarray, gender: str, models: Path, template: np.ndarray,
-           world_to_yup: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body (T,V,3) and object (T,N,3) vertices of contract frames, turned by ``world_to_yup``."""
-    layer = _layer(str(models), "smplx", gender)
-    frames = transform_sequence(frames, world_to_yup, np.zeros(3), rest_pelvis(layer, betas))
-    body = body_vertices(layer, frames, betas)
-    return body, frame_object_vertices(template, frames)
-
-
-def _clip_frames(clip, idx: np.ndarray) -> dict:
-    flat = np.zeros((len(idx), 15, 3))  # OMOMO carries no hand pose: the truth is the flat hand
-    return {"body/transl": clip.transl[idx], "body/global_orient": clip.global_orient[idx],
-            "body/body_pose": clip.body_pose[idx], "body/left_hand_pose": flat, "body/right_hand_pose": flat,
-            "object/rotation": clip.object_rotation[idx], "object/translation": clip.object_translation[idx]}
-
-
-def _turn_about_vertical(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares turn about +y (3,3) and shift (3,) taking points a (N,3) onto b (N,3)."""
-    h = (a - a.mean(0)).T @ (b - b.mean(0))
-    rot = Rotation.from_rotvec([0.0, np.arctan2(h[2, 0] - h[0, 2], h[0, 0] + h[2, 2]), 0.0]).as_matrix()
-    return rot, b.mean(0) - rot @ a.mean(0)
-
-
-def _errors(ours: tuple, truth: tuple, same_vertices: bool) -> tuple[float, float]:
-    """(body, object) largest vertex errors (m) after the fit; where our template's vertices
-    differ from the truth mesh's (two-part objects), the object error is each of our
-    vertices' distance to the nearest truth vertex, with the fit from the body alone."""
-    pairs = list(zip(ours, truth, strict=True)) if same_vertices else [(ours[0], truth[0])]
-    rot, shift = _turn_about_vertical(np.concatenate([x.reshape(-1, 3) for x, _ in pairs]),
-                                      np.concatenate([y.reshape(-1, 3) for _, y in pairs]))
-    body = float(np.linalg.norm(ours[0] @ rot.T + shift - truth[0], axis=-1).max())
-    moved = ours[1] @ rot.T + shift
-    if same_vertices:
-        return body, float(np.linalg.norm(moved - truth[1], axis=-1).max())
-    return body, max(float(cKDTree(t).query(m)[0].max()) for m, t in zip(moved, truth[1], strict=True))
-
-
-def _write(tmp_path_factory, models: Path, clips: list, name: str):
-    meshes = {c.object_name: object_mesh("omomo", c.object_name) for c in clips}
-    root = tmp_path_factory.mktemp(name) / "omomo"
-    written = write_source("omomo", clips, meshes, models, root)
-    return root, {c.name: c for c in clips}, {w.native_name: w for w in written}, meshes
-
-
-@pytest.fixture(scope="session")
-def library_clips(body_models_root):
-    from pipeline.synth.motions import fixture_clips
-
-    return [spec.sample(FPS, body_models_root) for spec in fixture_clips("omomo")]
-
-
-@pytest.fixture(scope="session")
-def release(tmp_path_factory, body_models_root, library_clips):
-    """The SYNTHETIC OMOMO release of the fixture clips: (root, clips, written, meshes)."""
-    return _write(tmp_path_factory, body_models_root, library_clips, "omomo-release")
-
-
-@pytest.fixture(scope="session")
-def two_part_release(tmp_path_factory, body_models_root, library_clips):
+@pytest.fixture(scope="module")
+def two_part_release(tmp_path_factory, body_models_root, release):
     """One fixture clip's motion carrying the two-part mop."""
-    clip = dataclasses.replace(library_clips[0], name="mop-clip", object_name="mop")
-    return _write(tmp_path_factory, body_models_root, [clip], "omomo-mop")
+    clip = dataclasses.replace(next(iter(release[1].values())), name="mop-clip", object_name="mop")
+    meshes = {"mop": object_mesh("omomo", "mop")}
+    root = tmp_path_factory.mktemp("omomo-mop") / "omomo"
+    written = write_source("omomo", [clip], meshes, body_models_root, root)
+    return root, {clip.name: clip}, {w.native_name: w for w in written}, meshes
 
 
 def _compare(release, models: Path, body_models) -> float:
@@ -125,16 +76,17 @@ def _compare(release, models: Path, body_models) -> float:
         assert (seq.subject, seq.object, seq.gender, seq.body_model, seq.fps) == (
             seq.name.split("_")[0], clip.object_name, clip.gender, "smplx", FPS)
         assert seq.n_frames == len(w.frames) and seq.text == [clip.text]
-        idx = np.arange(0, seq.n_frames, STRIDE)
-        ours = _posed({k: v[idx] for k, v in seq.frames.items()}, seq.betas, seq.gender, models,
-                      templates[seq.object].vertices, ADAPTER.world_to_yup)
+        ours = adapter_vertices(seq, ADAPTER.world_to_yup, models, templates[seq.object].vertices)
         mesh = np.asarray(meshes[clip.object_name].vertices)
-        truth = _posed(_clip_frames(clip, np.asarray(w.frames)[idx]), clip.betas, clip.gender, models, mesh, np.eye(3))
-        body_err, obj_err = _errors(ours, truth, same_vertices=len(mesh) == len(templates[seq.object].vertices))
-        print(f"[omomo] {item} ({seq.name}): {seq.n_frames} frames, body {body_err * 1e3:.4f} mm, "
-              f"object {obj_err * 1e3:.4f} mm, template scale {seq.extra['template_scale']:.4f}")
+        flat = np.zeros((len(w.frames), 15, 3))  # OMOMO carries no hand pose: the truth is the flat hand
+        truth = truth_vertices(clip, w.frames, models, mesh, (flat, flat))
+        # a two-part object's template is not the truth mesh's vertices: nearest-vertex errors
+        fit = fit_rigid(ours, truth, yaw_only=True, nearest=len(mesh) != len(templates[seq.object].vertices))
+        report("omomo", item=item, sequence=seq.name, frames=seq.n_frames, fit=str(fit),
+               template_scale=f"{seq.extra['template_scale']:.4f}")
+        body_err, obj_err = fit.body_error_m, fit.object_error_m
         worst = max(worst, body_err, obj_err)
-    print(f"[omomo] sequences={len(items)} max_vertex_error_mm={worst * 1e3:.4f}")
+    report("omomo", sequences=len(items), max_vertex_error_mm=f"{worst * 1e3:.4f}")
     return worst
 
 
@@ -154,7 +106,7 @@ def test_two_part_object_is_one_rigid_template(two_part_release, body_models_roo
 
 
 def test_bottom_part_moving_is_rejected(two_part_release, body_models, tmp_path):
-    root = shutil.copytree(two_part_release[0], tmp_path / "omomo")
+    root = copy_tree(two_part_release[0], tmp_path / "omomo")
     (item,) = ADAPTER.items(root)
     file, _, key = item.partition("#")
     data = load_pickle(root / file)
@@ -195,7 +147,7 @@ def _official_release(root: Path, models: Path) -> dict[str, tuple[np.ndarray, n
     (root / "captured_objects").mkdir(parents=True)
     box.export(root / "captured_objects" / "box_cleaned_simplified.obj")
     raw = np.asarray(box.vertices)
-    layer = _layer(str(models), "smplx", "male")
+    model = layer(models, "smplx", "male")
     expected, data = {}, {}
     for key, (name, scales) in enumerate({"sub2_box_001": np.linspace(1.0, 1.08, 40),
                                           "sub2_box_002": np.full(30, 0.95)}.items()):
@@ -205,7 +157,7 @@ def _official_release(root: Path, models: Path) -> dict[str, tuple[np.ndarray, n
         betas[0, :10] = rng.normal(0, 0.5, 10)
         rot = Rotation.from_rotvec(np.c_[0.3 * t, 0.2 * np.sin(3 * t), 1.5 * t]).as_matrix()
         trans = np.c_[0.2 * t, 0.1 + 0.05 * t, 0.9 + 0.02 * np.sin(5 * t)]
-        pelvis = rest_pelvis(layer, betas[0])
+        pelvis = rest_pelvis(model, betas[0])
         data[key] = {
             "seq_name": name, "gender": "male", "betas": betas.astype(np.float32),
             "trans": (np.c_[0.1 * t, -0.6 + 0.1 * t, 0.95 + 0 * t]).astype(np.float32),
@@ -263,22 +215,10 @@ def test_official_scale_per_frame_after_ingest_and_align(tmp_path, body_models_r
 # ------------------------------------------------------------------ bad input
 
 
-class _Payload:
-    """Unpickling this would run ``touch <target>``."""
-
-    def __init__(self, target: Path):
-        self.target = str(target)
-
-    def __reduce__(self):
-        import os
-
-        return os.system, (f"touch {self.target}",)
-
-
 def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[str, tuple[str, str]]]:
     """A copy of the release with broken sequences added to the train file and two broken
     files: item -> (file part, field)."""
-    root = shutil.copytree(release[0], tmp_path / "omomo")
+    root = copy_tree(release[0], tmp_path / "omomo")
     data = load_pickle(root / TRAIN)
     base = data[min(data)]
     n = len(base["trans"])
@@ -314,7 +254,7 @@ def _broken_release(release, tmp_path: Path, pwned: Path) -> tuple[Path, dict[st
     broken.write_bytes(broken.read_bytes()[: broken.stat().st_size // 3])
     cases[broken.name] = (broken.name, "file")
     evil = root / "evil_diffusion_manip_seq_joints24.p"
-    joblib.dump({0: {"seq_name": _Payload(pwned)}}, evil)
+    joblib.dump({0: {"seq_name": Payload(pwned)}}, evil)
     cases[evil.name] = (evil.name, "pickle")
     return root, cases
 
@@ -338,7 +278,7 @@ def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
 
 
 def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "omomo")
+    root = copy_tree(release[0], tmp_path / "omomo")
     data = load_pickle(root / TRAIN)
     key = min(data)
     data[key]["pose_body"] = data[key]["pose_body"][:, :60]
@@ -351,7 +291,7 @@ def test_bad_input_fails_the_stage_with_its_message(release, run_ingest, tmp_pat
 
 def test_malicious_pickle_is_refused_and_never_runs(body_models, tmp_path):
     pwned = tmp_path / "pwned"
-    joblib.dump({0: {"seq_name": _Payload(pwned)}}, tmp_path / TRAIN)
+    joblib.dump({0: {"seq_name": Payload(pwned)}}, tmp_path / TRAIN)
     assert ADAPTER.items(tmp_path) == [TRAIN]  # unreadable: one item, rejected when read
     with pytest.raises(SourceError) as err:
         ADAPTER.read(tmp_path, TRAIN, body_models)
@@ -360,7 +300,7 @@ def test_malicious_pickle_is_refused_and_never_runs(body_models, tmp_path):
 
 
 def test_text_is_read_from_the_annotation_json(release, body_models, tmp_path):
-    root = shutil.copytree(release[0], tmp_path / "omomo")
+    root = copy_tree(release[0], tmp_path / "omomo")
     item = ADAPTER.items(root)[0]
     (seq,) = ADAPTER.read(root, item, body_models)
     (root / "omomo_text_anno_json_data" / f"{seq.name}.json").write_text(
