@@ -22,7 +22,6 @@ from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
 from pipeline.body.forward import body_vertices, rest_pelvis
-from pipeline.body.models import hand_pca
 from pipeline.motion.world import frame_object_vertices, transform_sequence
 from pipeline.sources.base import BodyModels, NativeSequence
 from pipeline.store import StageReader
@@ -30,7 +29,16 @@ from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import chairs as synth_chairs
 from pipeline.synth.native import write_source
 from pipeline.synth.objects import CHAIR_PART_NAMES, chair_parts, object_mesh
-from tests.native_release import FPS, TOLERANCE_M, Payload, layer, library_release, report  # noqa: F401
+from tests.native_release import (  # noqa: F401
+    FPS,
+    PCA_COMPS,
+    TOLERANCE_M,
+    Payload,
+    layer,
+    library_release,
+    make_clip,
+    report,
+)
 
 # TOLERANCE_M, Payload, report: for the tests
 
@@ -179,45 +187,19 @@ class NativeFixture:
 
 
 def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
+    """Three short random clips per source (the writer tests' `make_clip`), in the body model,
+    frame rate, betas and hand PCA span (GRAB 24, InterCap 12) the layout carries."""
     plan = {
         "grab": [("male", "mug", "lift", 30), ("female", "apple", "pass", 26), ("male", "toothpaste", "use", 24)],
         "behave": [("male", "backpack", "hand", 40), ("female", "boxsmall", "lift", 33), ("male", "stool", "sit", 28)],
         "intercap": [("male", "01", "lift", 24), ("female", "06", "carry", 20), ("female", "09", "drink", 22)],
         "chairs": [(CHAIRS_GENDER, "17", "sit", 14), (CHAIRS_GENDER, "46", "sit", 12), (CHAIRS_GENDER, "24", "sit", 10)],
     }[source]
-    family = "smplh" if source == "behave" else "smplx"
-    comps = {"grab": 24, "intercap": 12}.get(source)
-    clips = []
-    for i, (gender, obj, action, n) in enumerate(plan):
-        rng = np.random.default_rng(100 * i + len(source))
-        t = np.linspace(0.0, 1.0, n)[:, None]
-
-        def wave(width, amp, rng=rng, t=t):
-            f, p = rng.uniform(0.3, 1.2, width), rng.uniform(0, 2 * np.pi, width)
-            return amp * np.sin(2 * np.pi * f * t + p)
-
-        betas = np.zeros(16)
-        betas[: 16 if source == "grab" else 10] = rng.normal(0, 0.8, 16 if source == "grab" else 10)
-        lc, lm, rc, rm = hand_pca(root, family, gender)
-        if comps:
-            left = (wave(comps, 1.0) @ lc[:comps] + lm).reshape(n, 15, 3)
-            right = (wave(comps, 1.0) @ rc[:comps] + rm).reshape(n, 15, 3)
-        elif source == "chairs":
-            left, right = np.tile(lm, (n, 1)).reshape(n, 15, 3), np.tile(rm, (n, 1)).reshape(n, 15, 3)
-        else:
-            left, right = wave(45, 0.3).reshape(n, 15, 3), wave(45, 0.3).reshape(n, 15, 3)
-        yaw = Rotation.from_euler("y", (1.5 * t[:, 0] + i)[:, None])
-        orient = yaw * Rotation.from_rotvec(wave(3, 0.15))
-        transl = np.concatenate([0.8 * t + i * 0.3, 0.9 + wave(1, 0.03), 0.4 * t], axis=1)
-        clips.append(SynthClip(
-            name=f"{source}-{i}", subject=f"{source}-subject-{i}", gender=gender, body_model=family,
-            betas=betas, fps=FPS[source], transl=transl, global_orient=orient.as_rotvec(),
-            body_pose=wave(63, 0.25).reshape(n, 21, 3), left_hand_pose=left, right_hand_pose=right,
-            object_name=obj, object_rotation=Rotation.from_rotvec(wave(3, 1.2)).as_rotvec(),
-            object_translation=transl + np.array([0.1, 0.05, 0.4]) + wave(3, 0.05),
-            text=f"a person uses the {obj}", action=action,
-        ))
-    return clips
+    return [make_clip(root, name=f"{source}-{i}", subject=f"{source}-subject-{i}", gender=gender,
+                      body_model="smplh" if source == "behave" else "smplx", fps=FPS[source], n_frames=n,
+                      n_betas=16 if source == "grab" else 10, object_name=obj, action=action,
+                      text=f"a person uses the {obj}", pca_comps=PCA_COMPS.get(source, 0), seed=100 * i + len(source))
+            for i, (gender, obj, action, n) in enumerate(plan)]
 
 
 def _truth_template(source: str, name: str) -> tuple[object, np.ndarray]:

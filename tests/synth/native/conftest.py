@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from pipeline.synth.clip import SynthClip
 
 # library: the shared fixture; the rest for the tests
-from tests.native_release import TOLERANCE_M, forward, layer, library, report  # noqa: F401
+from tests.native_release import TOLERANCE_M, forward, layer, library, make_clip, report  # noqa: F401
 
 CHAIR_PARTS = ("head", "back", "arm_left", "arm_right", "seat", "base", "footrest")
 
@@ -52,81 +52,6 @@ def clip_object_vertices(clip: SynthClip, template: np.ndarray, frames=None) -> 
     idx = np.arange(clip.n_frames) if frames is None else np.asarray(frames)
     rot = Rotation.from_rotvec(clip.object_rotation[idx]).as_matrix()
     return np.einsum("tij,nj->tni", rot, template) + clip.object_translation[idx][:, None]
-
-
-# ------------------------------------------------------------------------ hand-made clips
-
-
-def _smooth(rng: np.random.Generator, t: int, width: int, amplitude: float) -> np.ndarray:
-    """(t, width) sums of two slow sinusoids per channel."""
-    time = np.arange(t)[:, None] / t
-    out = np.zeros((t, width))
-    for _ in range(2):
-        freq = rng.uniform(0.3, 1.5, width)
-        phase = rng.uniform(0, 2 * np.pi, width)
-        out += rng.uniform(0.3, 1.0, width) * np.sin(2 * np.pi * freq * time + phase)
-    return amplitude * out / 2
-
-
-def hand_in_pca_span(root: Path, model_type: str, gender: str, k: int, coeffs: np.ndarray, side: str) -> np.ndarray:
-    """A flat-relative hand pose (T,15,3) that a ``flat_hand_mean=False`` PCA-``k`` layer
-    carries exactly: mean + coeffs @ components."""
-    pca = layer(root, model_type, gender, use_pca=True, num_pca_comps=k, flat_hand_mean=False)
-    comps = getattr(pca, f"{side}_hand_components").numpy()
-    mean = getattr(pca, f"{side}_hand_mean").numpy()
-    return (coeffs[:, :k] @ comps + mean).reshape(-1, 15, 3)
-
-
-def make_clip(
-    root: Path,
-    *,
-    name: str,
-    subject: str = "subject-a",
-    gender: str = "neutral",
-    body_model: str = "smplx",
-    fps: float = 30.0,
-    n_frames: int = 24,
-    n_betas: int = 10,
-    object_name: str = "box",
-    action: str = "lift",
-    pca_comps: int = 0,
-    seed: int = 0,
-) -> SynthClip:
-    """A random smooth clip: a body turning and walking, an object carried near the hands.
-    With ``pca_comps`` the hands lie in that PCA span of the model (so PCA layouts carry them)."""
-    rng = np.random.default_rng(seed)
-    t = n_frames
-    betas = np.zeros(16)
-    betas[:n_betas] = rng.normal(0, 1, n_betas)
-    yaw = np.linspace(0, rng.uniform(0.5, 2.0), t)
-    orient = Rotation.from_euler("y", yaw[:, None]) * Rotation.from_rotvec(_smooth(rng, t, 3, 0.2))
-    transl = np.stack([np.linspace(0, 1.0, t), 0.9 + _smooth(rng, t, 1, 0.05)[:, 0], np.linspace(0, 0.5, t)], 1)
-    if pca_comps:
-        left = hand_in_pca_span(root, body_model, gender, pca_comps, _smooth(rng, t, pca_comps, 1.0), "left")
-        right = hand_in_pca_span(root, body_model, gender, pca_comps, _smooth(rng, t, pca_comps, 1.0), "right")
-    else:
-        left = _smooth(rng, t, 45, 0.4).reshape(t, 15, 3)
-        right = _smooth(rng, t, 45, 0.4).reshape(t, 15, 3)
-    obj_rot = Rotation.from_euler("xyz", _smooth(rng, t, 3, 1.5)).as_rotvec()
-    obj_trans = transl + np.array([0.0, 0.1, 0.35]) + _smooth(rng, t, 3, 0.1)
-    return SynthClip(
-        name=name,
-        subject=subject,
-        gender=gender,
-        body_model=body_model,
-        betas=betas,
-        fps=fps,
-        transl=transl,
-        global_orient=orient.as_rotvec(),
-        body_pose=_smooth(rng, t, 63, 0.3).reshape(t, 21, 3),
-        left_hand_pose=left,
-        right_hand_pose=right,
-        object_name=object_name,
-        object_rotation=obj_rot,
-        object_translation=obj_trans,
-        text="A person lifts the box.",
-        action=action,
-    )
 
 
 def box(extents=(0.32, 0.22, 0.41)) -> trimesh.Trimesh:
