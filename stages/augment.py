@@ -13,20 +13,18 @@ import typer
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
 from pipeline.features.derived import clip_derived
 from pipeline.optim import AugmentParams, augment_clip
-from pipeline.optim.clip_stage import load_clip, run_clip_stage
+from pipeline.optim.clip_stage import ClipConfig, load_clip, run_clip_stage
 from pipeline.optim.columns import figure_columns
 from pipeline.quality.posed import pose_frames
-from pipeline.store import StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
-    check_output,
     executor_from,
-    fail,
     note_device,
+    open_output,
     params_or_exit,
     print_counts,
-    stage_dir,
+    refusals,
     write_metrics,
 )
 
@@ -48,18 +46,18 @@ def variant_id(seq_id: str, k: int) -> str:
 
 
 def augment_worker(task: SequenceTask) -> SequenceResult:
-    cfg = task.config
+    cfg: ClipConfig[AugmentParams] = task.config
     row, frames, statics, layer, betas, assets = load_clip(task)
     result = SequenceResult(outputs=[(row, frames, statics)])
     if row.get("origin", "mocap") != "mocap":
         return result  # only captured clips are augmented
-    params: AugmentParams = cfg["augment"]
+    params = cfg.section
     inherited = {k: v for k, v in row.items() if not k.startswith(CAPTURED_ONLY) or k in INHERITED}
     for k in range(params.n_variants):
         poses, report = augment_clip(pose_frames(frames), betas, layer, assets, params,
-                                     seed=variant_seed(cfg["seed"], task.seq_id, k))
+                                     seed=variant_seed(cfg.seed, task.seq_id, k))
         moved = {**frames, **poses}
-        arrays, canonical = clip_derived(moved, row, statics, cfg["derived"], task.in_dir)
+        arrays, canonical = clip_derived(moved, row, statics, cfg.derived, task.in_dir)
         report.pop("origin")
         out_row = {**inherited, "seq_id": variant_id(task.seq_id, k), "origin": "augmented",
                    "parent_id": task.seq_id, "augment_variant": k, **figure_columns(report, "augment_")}
@@ -84,16 +82,11 @@ def augment(
     contact_distance_change_m, align_error, penetration_m, ...).
     """
     params = params_or_exit(params_path)
-    src = in_dir or stage_dir(params, "correct", source)
-    out = out_dir or stage_dir(params, "augment", source)
-    check_output(out, "augment", source, inputs=[src], force=force)
+    src, out = open_output(params, "augment", "correct", source, in_dir, out_dir, force)
     note_device("augment", params.augment.device)
-    try:
-        writer, index = run_clip_stage(params, "augment", source, src, out, augment_worker,
-                                       {"augment": params.augment, "seed": params.seed},
+    with refusals(FileNotFoundError, StageFailed):
+        writer, index = run_clip_stage(params, "augment", source, src, out, augment_worker, params.augment,
                                        executor_from(params), force)
-    except (FileNotFoundError, StageFailed, StageRefused) as err:
-        fail(str(err))
     augmented = [r for r in index if r.get("origin") == "augmented"]
     status = Counter(r["augment_status"] for r in augmented)
     report = {"source": source, "synthetic": params.synthetic, "captured": len(index) - len(augmented),

@@ -79,12 +79,26 @@ def check_output(out: Path, stage: str, source: str = "", inputs: Iterable[Path]
         fail(str(err))
 
 
+def stage_dirs(params: Params, stage: str, previous: str, source: str, in_dir: Path | None,
+               out_dir: Path | None) -> tuple[Path, Path]:
+    """(input folder, output folder): --in / --out or data/<previous|stage>/<source>."""
+    return Path(in_dir or stage_dir(params, previous, source)), Path(out_dir or stage_dir(params, stage, source))
+
+
+def open_output(params: Params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None,
+                force: bool = False) -> tuple[Path, Path]:
+    """(input folder, output folder) as `stage_dirs` gives them; stops the stage before any
+    work on an output it may not replace (the input is read later, by the stage's loop)."""
+    src, out = stage_dirs(params, stage, previous, source, in_dir, out_dir)
+    check_output(out, stage, source, inputs=[src], force=force)
+    return src, out
+
+
 def open_input(params: Params, stage: str, previous: str, source: str, in_dir: Path | None, out_dir: Path | None,
                force: bool = False) -> tuple[StageReader, Path, Path]:
     """(reader of the input, input folder, output folder): --in / --out or data/<previous|stage>/<source>;
     stops the stage before any work on an input of another source or an output it may not replace."""
-    src = Path(in_dir or stage_dir(params, previous, source))
-    out = Path(out_dir or stage_dir(params, stage, source))
+    src, out = stage_dirs(params, stage, previous, source, in_dir, out_dir)
     try:
         reader = StageReader(src, source=source)
     except (FileNotFoundError, StageRefused) as err:
@@ -94,12 +108,12 @@ def open_input(params: Params, stage: str, previous: str, source: str, in_dir: P
 
 
 @contextmanager
-def refusals() -> Iterator[None]:
-    """The store's refusals (output folder, input source, nothing written, damaged shard) as
-    exit 1 with their message."""
+def refusals(*also: type[Exception]) -> Iterator[None]:
+    """The store's refusals (output folder, input source, nothing written, damaged shard), and
+    the exceptions ``also`` names, as exit 1 with their message."""
     try:
         yield
-    except StageRefused as err:
+    except (StageRefused, *also) as err:
         fail(str(err))
 
 

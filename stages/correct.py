@@ -11,31 +11,30 @@ import typer
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
 from pipeline.features.derived import clip_derived
 from pipeline.optim import CorrectParams, correct_clip
-from pipeline.optim.clip_stage import load_clip, run_clip_stage
+from pipeline.optim.clip_stage import ClipConfig, load_clip, run_clip_stage
 from pipeline.optim.columns import figure_columns, prefixed
 from pipeline.quality.posed import pose_frames
 from pipeline.quality.summary import dataset_figures
-from pipeline.store import StageRefused
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
-    check_output,
     executor_from,
     fail,
     note_device,
+    open_output,
     params_or_exit,
     print_counts,
-    stage_dir,
+    refusals,
     write_metrics,
 )
 
 
 def correct_worker(task: SequenceTask) -> SequenceResult:
+    cfg: ClipConfig[CorrectParams] = task.config
     row, frames, statics, layer, betas, assets = load_clip(task)
-    params: CorrectParams = task.config["correct"]
-    poses, report = correct_clip(pose_frames(frames), betas, layer, assets, params)
+    poses, report = correct_clip(pose_frames(frames), betas, layer, assets, cfg.section)
     corrected = {**frames, **poses}
-    arrays, canonical = clip_derived(corrected, row, statics, task.config["derived"], task.in_dir)
+    arrays, canonical = clip_derived(corrected, row, statics, cfg.derived, task.in_dir)
     status = report.pop("status")
     diverged = report.pop("diverged")
     kept = report.pop("kept")
@@ -70,15 +69,11 @@ def correct(
     if limits is None or not Path(limits).is_file():
         fail(f"correct.hand_limits: {'null' if limits is None else f'{limits} does not exist'}; the hand step "
              "needs the range-of-motion limits file (run `interact hand-limits`, or `dvc repro hand-limits`)")
-    src = in_dir or stage_dir(params, "markers", source)
-    out = out_dir or stage_dir(params, "correct", source)
-    check_output(out, "correct", source, inputs=[src], force=force)
+    src, out = open_output(params, "correct", "markers", source, in_dir, out_dir, force)
     note_device("correct", params.correct.device)
-    try:
-        writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker,
-                                       {"correct": params.correct}, executor_from(params), force)
-    except (FileNotFoundError, StageFailed, StageRefused) as err:
-        fail(str(err))
+    with refusals(FileNotFoundError, StageFailed):
+        writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker, params.correct,
+                                       executor_from(params), force)
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]
     report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,
