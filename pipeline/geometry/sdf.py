@@ -164,13 +164,14 @@ def sdf_lookup(
         raise ValueError(f"sdf_lookup: points must be (...,3), got {tuple(points.shape)}")
     extent = spacing * (torch.tensor(values.shape, dtype=points.dtype, device=points.device) - 1.0)
     upper = origin + extent
-    clamped = torch.minimum(torch.maximum(points, origin), upper)
+    clamped = torch.clamp(points, origin, upper)
     outside = torch.linalg.vector_norm(points - clamped, dim=-1)
-    # grid_sample wants coordinates in [-1, 1] ordered (w, h, d), i.e. (z, y, x) here.
+    # grid_sample reads coordinates in [-1, 1] as (w, h, d): the grid is handed over as
+    # (z, y, x) so that the points' (x, y, z) need no reordering (a copy per call of the
+    # small grid instead of one of every point, in the forward and the backward pass)
     scale = 2.0 / extent
-    normalised = torch.addcmul(-1.0 - origin * scale, clamped, scale)
-    grid = normalised.flip(-1).reshape(1, 1, 1, -1, 3)
+    grid = torch.addcmul(-1.0 - origin * scale, clamped, scale).reshape(1, 1, 1, -1, 3)
     inside = F.grid_sample(
-        values[None, None], grid, mode="bilinear", padding_mode="border", align_corners=True
+        values.permute(2, 1, 0)[None, None], grid, mode="bilinear", padding_mode="border", align_corners=True
     )
     return inside.reshape(points.shape[:-1]) + outside

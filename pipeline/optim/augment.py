@@ -173,17 +173,25 @@ def _align(ctx: ClipContext, surface, parent_objects: torch.Tensor, shift: torch
     target6d, target_t = body.rot6d.detach().clone(), body.transl.detach().clone()
     n_frames = ctx.n_frames
     frame_index = torch.arange(n_frames, device=ctx.device)[:, None, None]
-    targets = (parent_objects + shift)[frame_index, idx]  # (T,J,n,3) displaced object points
+    # only the pairs that exist (vertex within the radius in that frame) are computed: about
+    # half of the (T,J,n) grid on the fixture clips
+    valid = torch.isfinite(ref)
+    pair_frame, pair_vertex, _ = torch.nonzero(valid, as_tuple=True)
+    pair_point = pair_frame * chosen.numel() + pair_vertex  # (P,) into the skinned (T*J,3) points
+    targets = (parent_objects + shift)[frame_index, idx][valid]  # (P,3) displaced object points
+    pair_ref = ref[valid]  # (P,)
+
+    def pair_distances(verts: torch.Tensor) -> torch.Tensor:
+        return torch.linalg.vector_norm(verts.reshape(-1, 3).index_select(0, pair_point) - targets, dim=-1)
 
     def pose_vector(rot6d: torch.Tensor, transl: torch.Tensor) -> torch.Tensor:
         return torch.cat([rot6d, torch.nn.functional.pad(transl, (0, 3))[:, None]], dim=1)  # (T,23,6)
 
     def objective(ramp: float):
         verts, _ = skinning(body.rotations(), body.transl)
-        d = torch.linalg.vector_norm(verts[:, :, None] - targets, dim=-1)
-        terms = {
-            "align": p.align_weight * losses.alignment(d.reshape(n_frames, -1), ref.reshape(n_frames, -1),
-                                                       p.align_eps_m),
+        d = pair_distances(verts)
+        terms = {  # E_align over the pairs as one row (their sum), / frames: the per-frame mean
+            "align": p.align_weight * losses.alignment(d[None], pair_ref[None], p.align_eps_m) / n_frames,
             "reg": p.reg_weight * losses.regularisation(pose_vector(body.rot6d, body.transl),
                                                         pose_vector(target6d, target_t), free, p.reg_beta),
             "smooth": losses.smoothness(body.rot6d, p.smooth_velocity_weight, p.smooth_acceleration_weight)
@@ -195,12 +203,10 @@ def _align(ctx: ClipContext, surface, parent_objects: torch.Tensor, shift: torch
                       anneal=p.lr_anneal, divergence_floor=p.divergence_floor, gradient_scale=n_frames)
     with torch.no_grad():
         verts, _ = skinning(body.rotations(), body.transl)
-        d = torch.linalg.vector_norm(verts[:, :, None] - targets, dim=-1)
-        valid = torch.isfinite(ref)
-        relative = ((d - ref).abs() / (ref + p.align_eps_m))[valid]
+        relative = (pair_distances(verts) - pair_ref).abs() / (pair_ref + p.align_eps_m)
     step = {"align_loss_start": result.start, "align_loss_end": result.final, "align_iterations": result.iterations,
             "align_error": float(relative.mean()) if relative.numel() else 0.0,
-            "align_pairs": int(valid.sum()), "contact_joints": int(free[:BODY_JOINTS].sum()),
+            "align_pairs": int(relative.numel()), "contact_joints": int(free[:BODY_JOINTS].sum()),
             "diverged": result.diverged or ""}
     if result.diverged:
         return {}, step

@@ -159,16 +159,39 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
     obj_s = ctx.object_scale  # (T,) the object's size over its template, or None
     pair_scale = None if obj_s is None else obj_s.index_select(0, pair_frame)
 
-    def pair_distances(verts: torch.Tensor, obj_r: torch.Tensor, obj_t: torch.Tensor) -> torch.Tensor:
-        local = object_frame(verts, obj_r, obj_t, obj_s).reshape(-1, 3).index_select(0, pair_index)
+    def pair_pose(obj_r: torch.Tensor, obj_t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The object's pose (P,3,3), (P,3) at each pair's frame."""
+        return obj_r.index_select(0, pair_frame), obj_t.index_select(0, pair_frame)
+
+    def pair_distances(verts: torch.Tensor, pose: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+        # only the pairs' points are taken into the object's frame, one rotation per pair
+        points = verts.reshape(-1, 3).index_select(0, pair_index)[:, None]
+        local = object_frame(points, *pose, pair_scale)[:, 0]
         return ctx.sdf.lookup(local) if pair_scale is None else ctx.sdf.lookup(local) * pair_scale
+
+    def object_terms():
+        """The object's pose and its own terms (ground, smoothness, reconstruction)."""
+        obj_r, obj_t = obj.rotation(), obj.translation
+        ground = losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj_t, obj_s)[..., 1])
+        smooth = sum(losses.smoothness(x, p.object_smooth_velocity_weight, p.object_smooth_acceleration_weight)
+                     for x in (obj.rot6d, obj_t))
+        rec = losses.reconstruction(obj.rot6d, target_obj, squared) + losses.reconstruction(obj_t, target_obj_t, squared)
+        return obj_r, obj_t, ground, smooth, rec
+
+    fixed_object = fixed_pose = None
+    if not p.object_free:  # the object's pose and terms are constants: computed once, no gradient
+        with torch.no_grad():
+            fixed_object = object_terms()
+            fixed_pose = pair_pose(*fixed_object[:2])
 
     def objective(ramp: float):
         verts, joints = skinning(body.rotations(), body.transl)
-        obj_r, obj_t = obj.rotation(), obj.translation
-        sd = pair_distances(verts, obj_r, obj_t)
+        obj_r, obj_t, obj_ground, obj_smooth, obj_rec = fixed_object or object_terms()
+        pose = fixed_pose or pair_pose(obj_r, obj_t)
+        sd = pair_distances(verts, pose)
         # contact moves the body: the object is a fixed target in it (see the module docstring)
-        sd_contact = sd if p.contact_moves_object else pair_distances(verts, obj_r.detach(), obj_t.detach())
+        same = fixed_object is not None or p.contact_moves_object
+        sd_contact = sd if same else pair_distances(verts, tuple(x.detach() for x in pose))
         heights = verts[..., 1].reshape(-1).index_select(0, low_index)
         terms = {
             "penetration": ramp * p.body_penetration_weight
@@ -176,20 +199,14 @@ def full_body_correction(ctx: ClipContext, surface: SurfaceSample, params: Corre
             "contact": ramp * p.body_contact_weight * gaps(sd_contact),
             "contact_keep": ramp * p.contact_keep_weight
             * (keep_region * (sd.index_select(0, keep_index) - keep_bound).clamp_min(0.0)).sum() / n_frames,
-            "ground": p.ground_weight * (
-                (low_weight * (-heights).clamp_min(0.0)).sum() / n_frames
-                + losses.below_ground(posed_object_points(ctx.object_points, obj_r, obj_t, obj_s)[..., 1])),
+            "ground": p.ground_weight * ((low_weight * (-heights).clamp_min(0.0)).sum() / n_frames + obj_ground),
             "foot_skate": p.foot_skate_weight * losses.foot_skate(joints[:, list(FOOT_JOINTS)], planted),
             "smooth": sum(losses.smoothness(x, p.smooth_velocity_weight, p.smooth_acceleration_weight)
-                          for x in (body.rot6d, body.transl))
-            + sum(losses.smoothness(x, p.object_smooth_velocity_weight, p.object_smooth_acceleration_weight)
-                  for x in (obj.rot6d, obj_t)),
+                          for x in (body.rot6d, body.transl)) + obj_smooth,
             "reconstruction": p.human_reconstruction_weight * (
                 losses.reconstruction(body.rot6d, target_body, squared)
                 + losses.reconstruction(body.transl, target_transl, squared))
-            + p.object_reconstruction_weight * (
-                losses.reconstruction(obj.rot6d, target_obj, squared)
-                + losses.reconstruction(obj_t, target_obj_t, squared)),
+            + p.object_reconstruction_weight * obj_rec,
         }
         return sum(terms.values()), terms
 

@@ -83,13 +83,15 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
     pose = torch.nn.Parameter(hand_pose.detach().clone())
     if active.numel() == 0:
         return pose.detach(), LoopResult(0.0, 0.0, 0, {})
-    skinning = HandSkinning(skinner, ctx.betas, body_rotations[active], transl[active]).to(device)
-    obj_r, obj_t = object_rotation[active], object_translation[active]
     obj_s = None if ctx.object_scale is None else ctx.object_scale[active]
+    # the hands are skinned straight into the object's frame (the object is fixed in this step)
+    skinning = HandSkinning(skinner, ctx.betas, body_rotations[active], transl[active],
+                            object_pose=(object_rotation[active], object_translation[active], obj_s)).to(device)
+    size = 1.0 if obj_s is None else obj_s[:, None]  # template-frame distances back to metres
     scale = active.numel() / hand_pose.shape[0]  # the object terms as means over the whole clip
 
     def objective(ramp: float):
-        sd = ctx.sdf(skinning(axis_angle_to_matrix(pose[active])), obj_r, obj_t, scale=obj_s)
+        sd = ctx.sdf.lookup(skinning(axis_angle_to_matrix(pose[active]))) * size
         terms = {
             "contact": p.hand_contact_weight * scale * (vertex_indicator * sd.abs()).sum(-1).mean(),
             "penetration": p.hand_penetration_weight * scale * losses.penetration(sd, cells),

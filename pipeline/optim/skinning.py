@@ -13,6 +13,7 @@ from __future__ import annotations
 import torch
 
 from pipeline.body.kinematics import forward_kinematics
+from pipeline.geometry.frames import object_frame
 from pipeline.body.skinning import (
     FixedShapeSkinning,
     SubsetSkinner,
@@ -33,10 +34,15 @@ class HandSkinning(torch.nn.Module):
 
     body_rotations (N,J,3,3) and transl (N,3) fix every joint; only the 30 finger joints
     change. The vertices' contribution from the fixed joints is computed once.
+
+    ``object_pose`` (R (N,3,3), t (N,3), s (N,) or None) of a fixed object: the vertices come
+    out in its template frame, ``R^T (v - t) / s`` (`pipeline.geometry.frames.object_frame`).
+    Skinning is linear in the joints' maps, so the frame change is applied to the 30 finger
+    maps per frame rather than to every vertex per frame (and per backward pass).
     """
 
     def __init__(self, skinner: SubsetSkinner, betas: torch.Tensor, body_rotations: torch.Tensor,
-                 transl: torch.Tensor):
+                 transl: torch.Tensor, object_pose: tuple | None = None):
         super().__init__()
         n, n_joints = body_rotations.shape[:2]
         left, right = hand_joint_ids(n_joints)
@@ -63,7 +69,7 @@ class HandSkinning(torch.nn.Module):
             else:
                 constant = blend_folded(folded_weights(weights[:, fixed], rest, sparse=True),
                                         joint_maps(world_r[:, fixed], world_t[:, fixed])).permute(2, 0, 1)
-                self.register_buffer("constant", constant + transl[:, None])
+                self.register_buffer("constant", self._to_frame(constant + transl[:, None], object_pose))
             self.folded = folded_weights(weights[:, self.fingers], rest, sparse=True)
         wrists = list(WRISTS)
         # the per-hand sub-trees: node 0 = the wrist (its posed world rotation), nodes 1..15
@@ -73,8 +79,27 @@ class HandSkinning(torch.nn.Module):
         shift = (posed[:, wrists] - joints[wrists]).transpose(0, 1)  # (2,N,3)
         self.register_buffer("tree_joints", (rest_tree[:, None] + shift[:, :, None]).reshape(2 * n, 16, 3))
         self.register_buffer("finger_rest", joints[self.fingers])  # (30,3)
-        self.register_buffer("transl", transl.clone())
+        self.register_buffer("transl", self._to_frame(transl[:, None], object_pose)[:, 0])
+        # maps in the object's frame: R_o^T / s on the left of each joint's rotation and translation
+        frame = None
+        if object_pose is not None:
+            rotation, _, scale = object_pose
+            frame = rotation.transpose(1, 2) if scale is None else rotation.transpose(1, 2) / scale[:, None, None]
+        self.register_buffer("frame", frame)
         self.n = n
+
+    @staticmethod
+    def _to_frame(points: torch.Tensor, object_pose: tuple | None) -> torch.Tensor:
+        """World points (N,K,3) in the template frame of ``object_pose`` (unchanged without one)."""
+        return points if object_pose is None else object_frame(points, *object_pose)
+
+    def _maps_to_frame(self, rotations: torch.Tensor, translations: torch.Tensor
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Skinning maps R (N,M,3,3), t (N,M,3) composed with the object frame's linear part."""
+        if self.frame is None:
+            return rotations, translations
+        return (torch.einsum("nij,nmjk->nmik", self.frame, rotations),
+                torch.einsum("nij,nmj->nmi", self.frame, translations))
 
     def forward(self, finger_rotations: torch.Tensor) -> torch.Tensor:
         """finger_rotations (N,30,3,3) local, left hand then right -> subset vertices (N,K,3)."""
@@ -86,7 +111,7 @@ class HandSkinning(torch.nn.Module):
         world_t = world_t[:, 1:].reshape(2, n, 15, 3).transpose(0, 1).reshape(n, 30, 3)
         skin_t = world_t - (world_r * self.finger_rest[:, None, :]).sum(-1)
         if not self.has_correctives:
-            moving = blend_folded(self.folded.to(world_r.device), joint_maps(world_r, skin_t))
+            moving = blend_folded(self.folded.to(world_r.device), joint_maps(*self._maps_to_frame(world_r, skin_t)))
             return self.constant + moving.permute(2, 0, 1)
         rot = self.body_rotations.clone()
         rot[:, self.fingers] = finger_rotations
@@ -95,4 +120,5 @@ class HandSkinning(torch.nn.Module):
         all_r[:, self.fingers] = world_r
         all_t[:, self.fingers] = skin_t
         points = self.rest[:, :, None] + pose_offsets(rot.permute(1, 3, 2, 0), self.posedirs)
-        return blend_points(self.weights, joint_maps(all_r, all_t), points).permute(2, 0, 1) + self.transl[:, None]
+        maps = joint_maps(*self._maps_to_frame(all_r, all_t))
+        return blend_points(self.weights, maps, points).permute(2, 0, 1) + self.transl[:, None]

@@ -6,6 +6,7 @@ import torch
 
 from pipeline.body.models import body_layer
 from pipeline.body.skinning import SubsetSkinner
+from pipeline.geometry.frames import object_frame
 from pipeline.geometry.rotations import axis_angle_to_matrix
 from pipeline.optim.skinning import FixedShapeSkinning, HandSkinning
 from pipeline.quality.surface import hand_joint_ids
@@ -35,6 +36,14 @@ def test_fast_paths_agree_with_subset_skinning(body_models_root, family, correct
     new[:, left + right] += torch.randn(n, 30, 3, generator=g, dtype=torch.float64) * 0.3
     expected, _ = skinner(betas, new, transl)
     assert torch.allclose(hands(axis_angle_to_matrix(new[:, left + right])), expected, atol=1e-10)
+    # skinned straight into a posed, scaled object's frame: what object_frame makes of the world vertices
+    obj_r = axis_angle_to_matrix(torch.randn(n, 3, generator=g, dtype=torch.float64))
+    obj_t = torch.randn(n, 3, generator=g, dtype=torch.float64)
+    obj_s = 0.5 + torch.rand(n, generator=g, dtype=torch.float64)
+    for scale in (None, obj_s):
+        in_frame = HandSkinning(skinner, betas, axis_angle_to_matrix(pose), transl, object_pose=(obj_r, obj_t, scale))
+        assert torch.allclose(in_frame(axis_angle_to_matrix(new[:, left + right])),
+                              object_frame(expected, obj_r, obj_t, scale), atol=1e-10)
 
 
 def test_fast_paths_carry_gradients(body_models_root):
