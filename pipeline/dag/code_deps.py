@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import yaml
+
 PROJECT_PACKAGES = ("pipeline", "stages", "schemas")
 CLI_MODULE = "stages.cli"
 DATA_SUFFIXES = {".json", ".yaml", ".yml", ".txt", ".md", ".npy", ".npz", ".csv"}
@@ -282,28 +284,72 @@ def group_code_deps(stages: Iterable[StageCode], root: Path) -> dict[str, list[s
 
 
 def write_code_deps(dvc_root: Path, code_root: Path | None = None) -> dict[str, list[str]]:
-    """Rewrite the code deps of every stage in dvc.yaml from the imports (data and other deps
-    kept as written, comments kept). Returns stage (or foreach group) -> new code deps."""
-    from ruamel.yaml import YAML
+    """Rewrite the code deps of every stage in dvc.yaml from the imports. Returns stage (or
+    foreach group) -> new code deps.
 
+    The file is edited line by line: only the lines of code deps change (the old ones go,
+    the new ones follow the stage's other deps; one that stays keeps its line), so every
+    other line - data and params deps with their comments, blank lines, comments between
+    stages - stays as written."""
     dvc_root = Path(dvc_root).resolve()
     code_root = Path(code_root or dvc_root).resolve()
     per_group = group_code_deps(check_stages(dvc_root, code_root), code_root)
-    yaml = YAML()
-    yaml.preserve_quotes = True
-    yaml.width = 100
-    yaml.indent(mapping=2, sequence=4, offset=2)
     path = dvc_root / "dvc.yaml"
-    doc = yaml.load(path.read_text())
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines[-1] += "\n"  # a dep may be written after the last line
+    dropped: set[int] = set()
+    inserted: dict[int, list[str]] = {}  # line index -> lines written before it
     written: dict[str, list[str]] = {}
+    for name, deps in _deps_lists(text, path):
+        if name not in per_group:
+            continue
+        code = [i for i, d in enumerate(deps) if is_code_dep(str(d))]
+        kept = [i for i in range(len(deps)) if i not in code]
+        at = [deps.lc.item(i)[0] for i in range(len(deps))]  # each dep's line
+        first = code[0] if code else kept[-1]
+        prefix = lines[at[first]][: deps.lc.item(first)[1]]  # indent and "- " as written
+        if code and (not kept or at[code[0]] > at[kept[-1]]):
+            where = at[code[0]]  # where the code deps were
+        else:
+            where = at[kept[-1]] + 1  # after the other deps
+        dropped.update(at[i] for i in code)
+        before = {str(deps[i]): lines[at[i]] for i in code}  # a dep that stays keeps its line
+        inserted[where] = [before.get(dep) or f"{prefix}{_plain(dep, path)}\n" for dep in per_group[name]]
+        written[name] = per_group[name]
+    out = []
+    for i, line in enumerate([*lines, ""]):
+        out.extend(inserted.get(i, []))
+        if i not in dropped:
+            out.append(line)
+    path.write_text("".join(out))
+    return written
+
+
+def _deps_lists(text: str, path: Path) -> list[tuple[str, object]]:
+    """(stage or foreach group, its deps as ruamel's CommentedSeq, which knows each item's
+    line) for every entry of dvc.yaml's ``stages`` with deps; refuses deps it cannot edit by
+    line (a flow list ``[a, b]``, two deps on one line)."""
+    from ruamel.yaml import YAML
+
+    doc = YAML().load(text)
+    out = []
     for name, body in doc["stages"].items():
         spec = body.get("do", body)
-        if name not in per_group or "deps" not in spec:
+        if "deps" not in spec:
             continue
-        kept = [d for d in spec["deps"] if not is_code_dep(str(d))]
-        spec["deps"].clear()
-        spec["deps"].extend([*kept, *per_group[name]])
-        written[name] = per_group[name]
-    with path.open("w") as fh:
-        yaml.dump(doc, fh)
-    return written
+        deps = spec["deps"]
+        rows = [deps.lc.item(i)[0] for i in range(len(deps))]
+        if deps.fa.flow_style() or len(set(rows)) != len(rows) or not deps:
+            raise ValueError(f"{path}: {name}: deps must be a block list, one dep per line, "
+                             "for `interact dag write` to rewrite their code lines")
+        out.append((name, deps))
+    return out
+
+
+def _plain(dep: str, path: Path) -> str:
+    """``dep`` as a plain YAML scalar; refuses one that would need quotes."""
+    if yaml.safe_load(f"- {dep}") != [dep]:
+        raise ValueError(f"{path}: code dep {dep!r} is not a plain YAML scalar")
+    return dep

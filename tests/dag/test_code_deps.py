@@ -18,6 +18,7 @@ from pipeline.dag.code_deps import (
     imported_modules,
     minimal_cover,
     subcommand_modules,
+    write_code_deps,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -123,3 +124,68 @@ def test_subcommands_map_to_their_modules():
     assert commands["ingest"] == "stages.ingest"
     assert commands["markers"] == "stages.markers"
     assert commands["dag"] == "stages.dag_cmd"
+
+
+def test_write_keeps_comments_and_regenerates_code_deps(tmp_path):
+    """`interact dag write` on a small project: the code deps follow the imports (a dep no
+    longer imported goes, a new import comes), every other line - data and params deps with
+    their inline comments, comments between stages - stays as written, and a code dep that
+    stays keeps its comment."""
+    root = _package(tmp_path, {
+        "pipeline/__init__.py": "",
+        "pipeline/new.py": "",
+        "pipeline/old.py": "",
+        "stages/__init__.py": "",
+        "stages/cli.py": "COMMANDS = {'markers': ('stages.markers', 'markers', 'Stages'),\n"
+                         "            'report': ('stages.report', 'report', 'Stages')}\n",
+        "stages/markers.py": "import pipeline.new\n",
+        "stages/report.py": "",
+        "params.yaml": "paths:\n  limits: data/limits.json\nmarkers:\n  sets: x\n",
+        ".dvc/config": "",
+    })
+    head = "# the DAG of a small project\nstages:\n  markers:\n    cmd: interact markers\n    deps:\n"
+    tail = ("    params:\n      - markers.sets   # which sets\n\n"
+            "  # the next stage\n  report:\n    cmd: interact report\n    deps:\n")
+    (root / "dvc.yaml").write_text(
+        head
+        + "      - data/align          # the aligned clips\n"
+          "      - pipeline/old.py     # no longer imported\n"
+          "      - stages/markers.py   # the stage itself\n"
+          "      - ${paths.limits}     # a file named by params\n"
+        + tail
+        + "      - stages/report.py\n"
+          "      - data/markers  # markers' output\n"
+          "    outs:\n      - out\n")
+    written = write_code_deps(root)
+    assert written["markers"] == ["pipeline/__init__.py", "pipeline/new.py", "stages/__init__.py",
+                                  "stages/cli.py", "stages/markers.py"]
+    assert (root / "dvc.yaml").read_text() == (
+        head
+        + "      - data/align          # the aligned clips\n"
+          "      - ${paths.limits}     # a file named by params\n"
+          "      - pipeline/__init__.py\n"
+          "      - pipeline/new.py\n"
+          "      - stages/__init__.py\n"
+          "      - stages/cli.py\n"
+          "      - stages/markers.py   # the stage itself\n"
+        + tail
+        + "      - data/markers  # markers' output\n"
+          "      - stages/__init__.py\n"
+          "      - stages/cli.py\n"
+          "      - stages/report.py\n"
+          "    outs:\n      - out\n")
+    assert all(not s.missing for s in check_stages(root))
+
+
+def test_write_refuses_deps_it_cannot_edit_by_line(tmp_path):
+    root = _package(tmp_path, {
+        "stages/__init__.py": "",
+        "stages/cli.py": "COMMANDS = {'report': ('stages.report', 'report', 'Stages')}\n",
+        "stages/report.py": "",
+        ".dvc/config": "",
+        "dvc.yaml": "stages:\n  report:\n    cmd: interact report\n    deps: [data/x, stages/report.py]\n",
+    })
+    before = (root / "dvc.yaml").read_text()
+    with pytest.raises(ValueError, match="report: deps must be a block list"):
+        write_code_deps(root)
+    assert (root / "dvc.yaml").read_text() == before
