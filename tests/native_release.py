@@ -189,6 +189,25 @@ def library_clip(spec, fps: float, root: Path, stride: int) -> SynthClip:
     return scene_of(spec, plan, evaluate(plan, t), fps).clip
 
 
+def source_objects(source: str, names) -> dict:
+    """The generator's objects ``names`` of ``source`` as write_source takes them: meshes,
+    CHAIRS part dicts."""
+    from pipeline.synth.objects import chair_parts, object_mesh
+
+    return {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
+
+
+def template_vertices(template) -> np.ndarray:
+    """Truth vertices (N,3) of a centred template written by write_source; a CHAIRS part dict
+    gives its parts in CHAIRS part order, concatenated."""
+    from pipeline.synth.objects import CHAIR_PART_NAMES
+
+    if isinstance(template, dict):
+        return np.concatenate([np.asarray(template[p].vertices, dtype=np.float64)
+                               for p in CHAIR_PART_NAMES if p in template])
+    return np.asarray(template.vertices, dtype=np.float64)
+
+
 _RELEASES: dict[tuple[str, str], LibraryRelease] = {}
 
 
@@ -199,7 +218,7 @@ def library_release(source: str, body_models_root: Path, tmp_path_factory) -> Li
         return _RELEASES[key]
     from pipeline.synth.motions import fixture_clips
     from pipeline.synth.native import write_source
-    from pipeline.synth.objects import chair_parts, object_mesh
+    from pipeline.synth.objects import object_mesh
 
     clips, truth, change = {}, {}, 0.0
     for spec in fixture_clips(source):
@@ -214,8 +233,7 @@ def library_release(source: str, body_models_root: Path, tmp_path_factory) -> Li
         elif source in NO_HANDS:
             flat = np.zeros_like(clip.left_hand_pose)
             truth[clip.name] = dataclasses.replace(clip, left_hand_pose=flat, right_hand_pose=flat)
-    names = sorted({c.object_name for c in clips.values()})
-    objects = {n: chair_parts(n) if source == "chairs" else object_mesh(source, n) for n in names}
+    objects = source_objects(source, sorted({c.object_name for c in clips.values()}))
     if source == "grab":
         objects["table"] = object_mesh("grab", "table")
     root = tmp_path_factory.mktemp(f"library-{source}") / source

@@ -28,7 +28,6 @@ from pipeline.store import StageReader
 from pipeline.synth.clip import SynthClip
 from pipeline.synth.native import chairs as synth_chairs
 from pipeline.synth.native import write_source
-from pipeline.synth.objects import CHAIR_PART_NAMES, chair_parts, object_mesh
 from tests.native_release import (  # noqa: F401
     FPS,
     PCA_COMPS,
@@ -38,6 +37,8 @@ from tests.native_release import (  # noqa: F401
     library_release,
     make_clip,
     report,
+    source_objects,
+    template_vertices,
 )
 
 # TOLERANCE_M, Payload, report: for the tests
@@ -202,15 +203,6 @@ def _hand_made_clips(source: str, root: Path) -> list[SynthClip]:
             for i, (gender, obj, action, n) in enumerate(plan)]
 
 
-def _truth_template(source: str, name: str) -> tuple[object, np.ndarray]:
-    """(what write_source takes for the object, its truth vertices in the clip frame (N,3))."""
-    if source == "chairs":
-        parts = chair_parts(name)
-        return parts, np.concatenate([parts[p].vertices for p in CHAIR_PART_NAMES if p in parts])
-    mesh = object_mesh(source, name)
-    return mesh, np.asarray(mesh.vertices)
-
-
 _FIXTURES: dict[tuple[str, bool], NativeFixture] = {}
 
 
@@ -224,13 +216,12 @@ def native_fixture(tmp_path_factory, body_models_root):
         key = (source, library)
         if key not in _FIXTURES and library:
             release = library_release(source, body_models_root, tmp_path_factory)
-            templates = {n: _truth_template(source, n)[1] for n in release.objects if n != "table"}
+            templates = {n: template_vertices(o) for n, o in release.objects.items() if n != "table"}
             _FIXTURES[key] = NativeFixture(source, release.root, release.truth, release.written, templates)
         if key not in _FIXTURES:
             clips = _hand_made_clips(source, body_models_root)
-            objects, templates = {}, {}
-            for clip in clips:
-                objects[clip.object_name], templates[clip.object_name] = _truth_template(source, clip.object_name)
+            objects = source_objects(source, sorted({c.object_name for c in clips}))
+            templates = {n: template_vertices(o) for n, o in objects.items()}
             root = tmp_path_factory.mktemp(f"native-{source}") / source
             written = write_source(source, clips, objects, body_models_root, root)
             _FIXTURES[key] = NativeFixture(source, root, {c.name: c for c in clips}, written, templates)
@@ -350,6 +341,18 @@ def assert_source_error(err, file_part: str, field_part: str) -> None:
 def stage_rejects(run: StageRun) -> dict[str, dict]:
     """item -> reject row of a stage run."""
     return {r["item"]: r for r in run.reader().rejects().to_pylist()}
+
+
+def assert_rejected(run: StageRun, cases: dict[str, tuple[str, str]]) -> None:
+    """Every item of ``cases`` (item -> (file part, field)) is rejected with a reason that
+    names the file and the field, and nothing else is (in = out + rejected)."""
+    rejects = stage_rejects(run)
+    for item, (file, field) in cases.items():
+        row = rejects[item]
+        print(f"rejected {item}: {row['reason']}")
+        assert file in row["file"] and row["field"] == field, row
+        assert file in row["reason"] and f"'{field}'" in row["reason"] and "expected" in row["reason"]
+    assert check_counts(run)[2] == len(cases)
 
 
 def check_counts(run: StageRun) -> tuple[int, int, int]:

@@ -33,6 +33,7 @@ from tests.sources.conftest import (
     TOLERANCE_M,
     Payload,
     adapter_vertices,
+    assert_rejected,
     copy_tree,
     fit_rigid,
     layer,
@@ -264,15 +265,7 @@ def test_bad_input_is_named_and_skipped(release, run_ingest, tmp_path):
     root, cases = _broken_release(release, tmp_path, pwned)
     run = run_ingest("omomo", root, on_error="skip")
     assert run.exit_code == 0, run.output
-    rejects = {r["item"]: r for r in run.reader().rejects().to_pylist()}
-    for item, (file, field) in cases.items():
-        row = rejects[item]
-        print(f"[omomo] rejected {item}: {row['reason']}")
-        assert file in row["file"] and row["field"] == field, row
-        assert file in row["reason"] and f"'{field}'" in row["reason"] and "expected" in row["reason"]
-    manifest = run.reader().manifest()
-    assert manifest.n_input == manifest.n_sequences + manifest.n_rejected
-    assert manifest.n_rejected == len(cases)
+    assert_rejected(run, cases)
     assert sorted(run.reader().seq_ids) == sorted(f"omomo/{name}" for name in release[2])
     assert not pwned.exists()
 

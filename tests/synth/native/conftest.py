@@ -20,9 +20,15 @@ from scipy.spatial.transform import Rotation
 from pipeline.synth.clip import SynthClip
 
 # library: the shared fixture; the rest for the tests
-from tests.native_release import TOLERANCE_M, forward, layer, library, make_clip, report  # noqa: F401
-
-CHAIR_PARTS = ("head", "back", "arm_left", "arm_right", "seat", "base", "footrest")
+from tests.native_release import (  # noqa: F401
+    TOLERANCE_M,
+    forward,
+    layer,
+    library,
+    make_clip,
+    report,
+    template_vertices,
+)
 
 
 def clip_vertices(root: Path, clip: SynthClip, frames=None, flat_hands: bool = False) -> np.ndarray:
@@ -124,14 +130,6 @@ def restricted_npz(path: Path) -> dict:
             name.removesuffix(".npy"): _restricted_array(io.BytesIO(archive.read(name)))
             for name in archive.namelist()
         }
-
-
-def template_vertices(template) -> np.ndarray:
-    """Vertices (N,3) of a centred template; a CHAIRS part dict gives its parts in CHAIRS
-    part order, concatenated."""
-    if isinstance(template, trimesh.Trimesh):
-        return np.asarray(template.vertices, dtype=np.float64)
-    return np.concatenate([np.asarray(template[p].vertices) for p in CHAIR_PARTS if p in template])
 
 
 def round_trip_errors(root: Path, clips: dict, objects: dict, body_models_root: Path, read,
