@@ -124,7 +124,8 @@ def test_recovers_world_motion(written, body_models_root):
 @pytest.mark.slow
 def test_fixture_clips_round_trip(library, body_models_root):
     """The library's hands need not lie in the PCA-24 span: the layout carries their
-    least-squares fit, which is what must come back."""
+    least-squares fit, which is what must come back. Every k-th frame of the clips is kept
+    (per-frame layouts: the same poses and contacts; LIBRARY_STRIDE in tests/native_release.py)."""
     release = library("grab")
     errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
     residual = max(max(e["notes"].values()) for e in manifest(release.root)["clips"])

@@ -102,6 +102,8 @@ def test_recovers_world_motion(written, body_models_root):
 
 @pytest.mark.slow
 def test_fixture_clips_round_trip(library, body_models_root):
+    """The motion library's clips, every k-th frame kept (per-frame layouts: the same poses and
+    contacts as the full clips; LIBRARY_STRIDE in tests/native_release.py)."""
     release = library("imhd")
     errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root))
     report("imhd fixture", **errors)

@@ -126,6 +126,8 @@ def test_z_up(written, body_models_root):
 
 @pytest.mark.slow
 def test_fixture_clips_round_trip(library, body_models_root):
+    """The motion library's clips, every k-th frame kept (per-frame layouts: the same poses and
+    contacts as the full clips; LIBRARY_STRIDE in tests/native_release.py)."""
     release = library("omomo")
     errors = round_trip_errors(release.root, release.truth, release.objects, body_models_root, _read(body_models_root),
                                flat_hands=True, nearest=True)
