@@ -292,38 +292,10 @@ stages:
     deps:
       - data/align/grab           # one per hand_limits.sources (tests/stages/test_correct_stages.py checks)
       - pipeline/__init__.py
-      - pipeline/body/__init__.py
-      - pipeline/body/kinematics.py
-      - pipeline/body/marker_sets
-      - pipeline/body/models.py
-      - pipeline/body/skinning.py
       - pipeline/exec/__init__.py
       - pipeline/exec/executors.py
-      - pipeline/geometry/__init__.py
-      - pipeline/geometry/frames.py
-      - pipeline/geometry/nearest.py
-      - pipeline/geometry/rotations.py
-      - pipeline/geometry/sdf.py
-      - pipeline/io
       - pipeline/optim/__init__.py
-      - pipeline/optim/augment.py
-      - pipeline/optim/correct.py
-      - pipeline/optim/filter.py
-      - pipeline/optim/full_body.py
       - pipeline/optim/hand_limits.py
-      - pipeline/optim/hands.py
-      - pipeline/optim/loop.py
-      - pipeline/optim/losses.py
-      - pipeline/optim/parametrisation.py
-      - pipeline/optim/runtime.py
-      - pipeline/optim/skinning.py
-      - pipeline/quality/__init__.py
-      - pipeline/quality/clip.py
-      - pipeline/quality/distances.py
-      - pipeline/quality/metrics.py
-      - pipeline/quality/posed.py
-      - pipeline/quality/self_contact.py
-      - pipeline/quality/surface.py
       - pipeline/store
       - schemas/__init__.py
       - schemas/agree.py
@@ -368,7 +340,18 @@ stages:
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/optim
+        - pipeline/optim/__init__.py
+        - pipeline/optim/clip_stage.py
+        - pipeline/optim/columns.py
+        - pipeline/optim/correct.py
+        - pipeline/optim/full_body.py
+        - pipeline/optim/hand_limits.py
+        - pipeline/optim/hands.py
+        - pipeline/optim/loop.py
+        - pipeline/optim/losses.py
+        - pipeline/optim/parametrisation.py
+        - pipeline/optim/runtime.py
+        - pipeline/optim/skinning.py
         - pipeline/quality
         - pipeline/store
         - schemas/__init__.py
@@ -424,7 +407,15 @@ stages:
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/optim
+        - pipeline/optim/__init__.py
+        - pipeline/optim/augment.py
+        - pipeline/optim/clip_stage.py
+        - pipeline/optim/columns.py
+        - pipeline/optim/loop.py
+        - pipeline/optim/losses.py
+        - pipeline/optim/offsets.py
+        - pipeline/optim/parametrisation.py
+        - pipeline/optim/runtime.py
         - pipeline/quality/__init__.py
         - pipeline/quality/clip.py
         - pipeline/quality/distances.py
@@ -470,32 +461,13 @@ stages:
       deps:
         - data/augment/${key}
         - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/kinematics.py
-        - pipeline/body/marker_sets
-        - pipeline/body/models.py
-        - pipeline/body/skinning.py
         - pipeline/exec
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/frames.py
-        - pipeline/geometry/nearest.py
-        - pipeline/geometry/rotations.py
-        - pipeline/geometry/sdf.py
-        - pipeline/io
         - pipeline/optim/__init__.py
-        - pipeline/optim/augment.py
         - pipeline/optim/columns.py
-        - pipeline/optim/correct.py
         - pipeline/optim/filter.py
-        - pipeline/optim/full_body.py
-        - pipeline/optim/hand_limits.py
-        - pipeline/optim/hands.py
-        - pipeline/optim/loop.py
-        - pipeline/optim/losses.py
-        - pipeline/optim/parametrisation.py
-        - pipeline/optim/runtime.py
-        - pipeline/optim/skinning.py
-        - pipeline/quality
+        - pipeline/optim/offsets.py
+        - pipeline/quality/__init__.py
+        - pipeline/quality/summary.py
         - pipeline/store
         - schemas/__init__.py
         - schemas/agree.py

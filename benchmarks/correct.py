@@ -32,7 +32,8 @@ from pipeline.body.skinning import SubsetSkinner
 from pipeline.geometry.bps import bps_basis
 from pipeline.geometry.rotations import matrix_to_axis_angle
 from pipeline.objects.assets import AssetConfig, compute_assets
-from pipeline.optim import AugmentParams, CorrectParams, augment_clip, correct_clip
+from pipeline.optim.augment import augment_clip
+from pipeline.optim.correct import correct_clip
 from pipeline.optim.hand_limits import estimate_hand_limits
 from pipeline.optim.hands import hand_surface
 from pipeline.quality.surface import hand_joint_ids
@@ -40,6 +41,7 @@ from pipeline.synth.artifacts import ARTIFACT_PROFILES, inject_artifacts
 from pipeline.synth.bodies import write_body_models
 from pipeline.synth.motions import fixture_clips
 from pipeline.synth.objects import object_mesh
+from schemas.optim import AugmentParams, CorrectParams
 
 N_FRAMES = 300
 INTERACT_X_HOURS = 30.7

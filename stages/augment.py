@@ -12,10 +12,11 @@ import typer
 
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
 from pipeline.features.derived import clip_derived
-from pipeline.optim import AugmentParams, augment_clip
+from pipeline.optim.augment import augment_clip
 from pipeline.optim.clip_stage import ClipConfig, load_clip, run_clip_stage
 from pipeline.optim.columns import figure_columns
 from pipeline.quality.posed import pose_frames
+from schemas.optim import AugmentParams
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,

@@ -10,11 +10,12 @@ import typer
 
 from pipeline.exec.stage_loop import SequenceResult, SequenceTask, StageFailed
 from pipeline.features.derived import clip_derived
-from pipeline.optim import CorrectParams, correct_clip
 from pipeline.optim.clip_stage import ClipConfig, load_clip, run_clip_stage
 from pipeline.optim.columns import figure_columns, prefixed
+from pipeline.optim.correct import correct_clip
 from pipeline.quality.posed import pose_frames
 from pipeline.quality.summary import dataset_figures
+from schemas.optim import CorrectParams
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,

@@ -15,11 +15,12 @@ from pipeline.exec.stage_loop import (
     load_sequence,
     run_sequence_stage,
 )
-from pipeline.optim import FilterParams, filter_clip
-from pipeline.optim.augment import max_offset
 from pipeline.optim.columns import prefixed
+from pipeline.optim.filter import filter_clip
+from pipeline.optim.offsets import max_offset
 from pipeline.quality.summary import dataset_figures
 from pipeline.store import StageReader, StageRefused
+from schemas.optim import FilterParams
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,

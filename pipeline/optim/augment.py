@@ -35,6 +35,7 @@ import torch
 from pipeline.body.skinning import FixedShapeSkinning, SubsetSkinner
 from pipeline.optim import losses
 from pipeline.optim.loop import minimise
+from pipeline.optim.offsets import draw_offset
 from pipeline.optim.parametrisation import BODY_JOINTS, BodyPose
 from pipeline.optim.runtime import ClipContext, prepare
 from pipeline.quality.clip import clip_quality
@@ -44,23 +45,6 @@ from pipeline.quality.surface import layer_surface, quality_surface
 from schemas.optim import AugmentParams
 
 CHUNK_FRAMES = 16  # frames per block of the vertex-to-object-point distance search
-
-
-def draw_offset(lowest_height: float, params: AugmentParams, seed: int) -> np.ndarray:
-    """The trajectory offset (3,) m: uniform in [-h, h] x [-v, v] x [-h, h]; no vertical part
-    when the object's lowest point ``lowest_height`` over the clip is within
-    ``ground_contact_m`` of the ground."""
-    rng = np.random.default_rng(seed)
-    ranges = np.array([params.horizontal_range_m, params.vertical_range_m, params.horizontal_range_m])
-    offset = rng.uniform(-1.0, 1.0, 3) * ranges
-    if lowest_height <= params.ground_contact_m:
-        offset[1] = 0.0
-    return offset
-
-
-def max_offset(params: AugmentParams) -> float:
-    """The largest offset (m) `draw_offset` can draw: the corner of its box."""
-    return float(np.linalg.norm([params.horizontal_range_m, params.vertical_range_m, params.horizontal_range_m]))
 
 
 def alignment_pairs(vertices: torch.Tensor, signed_distance: torch.Tensor, object_points: torch.Tensor,

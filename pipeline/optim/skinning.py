@@ -13,7 +13,6 @@ from __future__ import annotations
 import torch
 
 from pipeline.body.kinematics import forward_kinematics
-from pipeline.geometry.frames import object_frame
 from pipeline.body.skinning import (
     FixedShapeSkinning,
     SubsetSkinner,
@@ -24,6 +23,7 @@ from pipeline.body.skinning import (
     pose_offsets,
     shaped_rest,
 )
+from pipeline.geometry.frames import object_frame
 from pipeline.quality.surface import WRISTS, hand_joint_ids
 
 __all__ = ["FixedShapeSkinning", "HandSkinning", "shaped_rest"]

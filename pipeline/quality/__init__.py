@@ -1,5 +1,3 @@
-"""Per-clip quality figures of human-object interactions (penetration, contact, jitter, ...)."""
-
-from pipeline.quality.clip import clip_quality
-
-__all__ = ["clip_quality"]
+"""Per-clip quality figures of human-object interactions (penetration, contact, jitter, ...):
+`pipeline.quality.clip.clip_quality`. Nothing is imported here (`pipeline.quality.summary`
+needs no torch)."""

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.optim import AugmentParams, augment_clip, filter_clip
-from pipeline.optim.augment import draw_offset
+from pipeline.optim.augment import augment_clip
+from pipeline.optim.filter import filter_clip
+from pipeline.optim.offsets import draw_offset
 from pipeline.quality.posed import POSE_KEYS
+from schemas.optim import AugmentParams
 from tests.optim.scenes import marker_error
 
 CONTACT_CHANGE_MEAN = 0.003  # m: bound on the mean change of the parent's contact-vertex distances

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.optim import CorrectParams, correct_clip
-from pipeline.optim.correct import worse_figures
+from pipeline.optim.correct import correct_clip, worse_figures
 from pipeline.quality.posed import POSE_KEYS
+from schemas.optim import CorrectParams
 from tests.optim.scenes import marker_error, object_error, with_artifacts
 
 ARTIFACTS = {

@@ -3,7 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.optim import AugmentParams, FilterParams, augment_clip, filter_clip
+from pipeline.optim.augment import augment_clip
+from pipeline.optim.filter import filter_clip
+from schemas.optim import AugmentParams, FilterParams
 
 GOOD = {"origin": "augmented", "status": "augmented", "offset_m": 0.08, "object_min_height_m": 0.4,
         "penetration_m": 0.004, "parent_penetration_m": 0.003, "self_penetration_m": 0.0,

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.optim import CorrectParams
 from pipeline.optim.full_body import full_body_correction
 from pipeline.optim.runtime import prepare
-from pipeline.quality import clip_quality
+from pipeline.quality.clip import clip_quality
 from pipeline.quality.surface import layer_surface
+from schemas.optim import CorrectParams
 from tests.optim.scenes import marker_error, object_error, with_artifacts
 
 PARAMS = CorrectParams()

@@ -7,12 +7,12 @@ import pytest
 import torch
 
 from pipeline.geometry.rotations import matrix_to_axis_angle
-from pipeline.optim import CorrectParams, correct_clip
+from pipeline.optim.correct import correct_clip
 from pipeline.optim.hands import hand_correction, hand_surface
 from pipeline.optim.runtime import prepare
-from pipeline.quality import clip_quality
-from pipeline.quality.clip import marker_positions
+from pipeline.quality.clip import clip_quality, marker_positions
 from pipeline.quality.surface import hand_joint_ids, layer_surface
+from schemas.optim import CorrectParams
 from tests.optim.scenes import with_artifacts
 
 HANDS_ONLY = CorrectParams(body_iterations=0, hand_iterations=150)

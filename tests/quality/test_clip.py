@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline.quality import clip_quality
+from pipeline.quality.clip import clip_quality
 from tests.optim.scenes import with_artifacts
 
 FIGURES = ("penetration_m", "contact_ratio", "hand_object_gap_m", "hand_contact_frames", "jitter_joints",
