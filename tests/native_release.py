@@ -9,6 +9,7 @@ Built with smplx / numpy directly: never with the readers' nor the writers' own 
 from __future__ import annotations
 
 import dataclasses
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,7 +37,8 @@ LIBRARY_STRIDE = {"grab": 8, "hodome": 4, "imhd": 2, "behave": 2, "intercap": 2,
 # ------------------------------------------------------------------------ body models
 
 
-_LAYERS: dict[tuple, torch.nn.Module] = {}
+_LAYERS: OrderedDict[tuple, torch.nn.Module] = OrderedDict()
+MAX_LAYERS = 6  # a float64 SMPL-X layer holds ~150 MB (pose blend shapes): keep the recent ones
 
 
 def layer(root: Path, family: str, gender: str, num_betas: int = 16, v_template: np.ndarray | None = None,
@@ -50,6 +52,9 @@ def layer(root: Path, family: str, gender: str, num_betas: int = 16, v_template:
         _LAYERS[key] = smplx.create(str(root), model_type=family, gender=gender, ext="npz", dtype=torch.float64,
                                     num_betas=num_betas, use_pca=use_pca, num_pca_comps=num_pca_comps,
                                     flat_hand_mean=flat_hand_mean, **extra)
+        while len(_LAYERS) > MAX_LAYERS:
+            _LAYERS.popitem(last=False)
+    _LAYERS.move_to_end(key)
     return _LAYERS[key]
 
 
