@@ -32,15 +32,7 @@ stages:
       - pipeline/render/video.py
       - pipeline/store
       - pipeline/synth
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -83,15 +75,7 @@ stages:
       - pipeline/render/video.py
       - pipeline/store
       - pipeline/synth
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -125,15 +109,7 @@ stages:
         - pipeline/sources/common.py
         - pipeline/sources/ingest.py
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -161,15 +137,7 @@ stages:
         - pipeline/motion/__init__.py
         - pipeline/motion/resample.py
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -215,15 +183,7 @@ stages:
         - pipeline/text/annotations.py
         - pipeline/text/data
         - pipeline/text/prompts
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/align.py
         - stages/cli.py
@@ -260,15 +220,7 @@ stages:
         - pipeline/motion/world.py
         - pipeline/objects
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -297,15 +249,7 @@ stages:
       - pipeline/optim/__init__.py
       - pipeline/optim/hand_limits.py
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -354,15 +298,7 @@ stages:
         - pipeline/optim/skinning.py
         - pipeline/quality
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -424,15 +360,7 @@ stages:
         - pipeline/quality/self_contact.py
         - pipeline/quality/surface.py
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/augment.py
         - stages/cli.py
@@ -469,15 +397,7 @@ stages:
         - pipeline/quality/__init__.py
         - pipeline/quality/summary.py
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -508,15 +428,7 @@ stages:
         - pipeline/exec
         - pipeline/store
         - pipeline/text
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/annotate.py
         - stages/cli.py
@@ -544,15 +456,7 @@ stages:
         - pipeline/exec
         - pipeline/split
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
@@ -578,15 +482,7 @@ stages:
       - pipeline/exec/executors.py
       - pipeline/release
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -635,15 +531,7 @@ stages:
       - pipeline/release/inputs.py
       - pipeline/render
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/card.py
       - stages/cli.py

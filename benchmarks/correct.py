@@ -30,6 +30,7 @@ import pipeline.optim.hands as hands_module
 from pipeline.body.models import body_layer
 from pipeline.body.skinning import SubsetSkinner
 from pipeline.geometry.bps import bps_basis
+from pipeline.geometry.frames import object_frame
 from pipeline.geometry.rotations import matrix_to_axis_angle
 from pipeline.objects.assets import AssetConfig, compute_assets
 from pipeline.optim.augment import augment_clip
@@ -115,17 +116,19 @@ class NaiveSkinning(torch.nn.Module):
 class NaiveHands(torch.nn.Module):
     """Stand-in for HandSkinning: the full pass with new finger rotations."""
 
-    def __init__(self, skinner: _RecordingSkinner, betas, body_rotations, transl):
+    def __init__(self, skinner: _RecordingSkinner, betas, body_rotations, transl, object_pose=None):
         super().__init__()
         self.layer, self.ids, self.betas = skinner.layer, skinner.ids, betas
-        self.body, self.transl = body_rotations, transl
+        self.body, self.transl, self.object_pose = body_rotations, transl, object_pose
         left, right = hand_joint_ids(body_rotations.shape[1])
         self.fingers = left + right
 
     def forward(self, finger_rotations):
         rotations = self.body.clone()
         rotations[:, self.fingers] = finger_rotations
-        return _smplx_full_pass(self.layer, self.betas, rotations, self.transl)[0][:, self.ids]
+        verts = _smplx_full_pass(self.layer, self.betas, rotations, self.transl)[0][:, self.ids]
+        # the naive way into the object's frame: every vertex, every iteration
+        return verts if self.object_pose is None else object_frame(verts, *self.object_pose)
 
 
 @contextlib.contextmanager

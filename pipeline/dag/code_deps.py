@@ -236,8 +236,10 @@ def is_code_dep(dep: str) -> bool:
 
 
 def minimal_cover(files: Iterable[str], root: Path) -> list[str]:
-    """Shortest list of paths covering ``files``: a folder (below the top package) stands for
-    its files where every code and data file under it is in ``files``, else files are listed."""
+    """Shortest list of paths covering ``files``: a folder stands for its files where every
+    code and data file under it is in ``files`` (``schemas``, which every stage imports
+    whole), else files are listed. Each dep is four lines of dvc.lock, which DVC parses and
+    rewrites in full after every stage it runs: fewer entries make a build faster."""
     wanted = set(files)
 
     def all_files(folder: Path) -> set[str]:
@@ -251,7 +253,7 @@ def minimal_cover(files: Iterable[str], root: Path) -> list[str]:
         chosen = f
         for depth in range(1, len(parts)):  # the highest package folder fully wanted
             folder = "/".join(parts[:depth])
-            if depth > 1 and all_files(root / folder) <= wanted:
+            if all_files(root / folder) <= wanted:
                 chosen = folder
                 break
         out.add(chosen)
