@@ -1,0 +1,14 @@
+"""One torch thread for the evaluator tests (a 2-core machine shared with other jobs)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
