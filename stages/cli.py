@@ -15,7 +15,7 @@ from rich.console import Console
 
 from stages.common import PARAMS_OPTION, fail, params_or_exit
 
-DATA, SYNTH, TOOLS = "Data stages", "Synthetic fixture build", "Tools"
+DATA, SYNTH, BENCH, TOOLS = "Data stages", "Synthetic fixture build", "Benchmarks", "Tools"
 # command -> (module, attribute, help panel): a function becomes a command, a typer app a
 # group. Read by pipeline/dag/code_deps.py (which module a dvc.yaml command runs) and
 # imported lazily: `interact ingest` imports stages.ingest alone, not every stage (a stage
@@ -37,6 +37,7 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "split": ("stages.split", "split", DATA),
     "release": ("stages.release", "release", DATA),
     "card": ("stages.card", "card", DATA),
+    "evaluator": ("stages.evaluator", "evaluator", BENCH),
     "render": ("stages.render", "render", TOOLS),
     "dag": ("stages.dag_cmd", "app", TOOLS),
 }

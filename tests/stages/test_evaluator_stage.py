@@ -1,0 +1,68 @@
+"""`interact evaluator` in process on a SYNTHETIC release (tests/bench/evaluator/clips.py).
+The stage's Sentence-BERT is swapped for a bag-of-words stand-in (tests/text/fakes.py): the
+model is not under test here and loading it would add seconds per run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+import stages.evaluator
+from pipeline.bench.evaluator.model import SENTENCE_DIM
+from pipeline.bench.evaluator.run import CheckpointError, load_checkpoint
+from tests.bench.data.factories import build_release
+from tests.bench.evaluator.clips import CLIPS, N_TEST, N_TRAIN, NO_TEST
+from tests.stages.conftest import REPO, interact
+from tests.text.fakes import BagOfWordsEncoder
+
+
+@pytest.fixture(autouse=True)
+def quick(monkeypatch):
+    monkeypatch.setattr(stages.evaluator, "sentence_embedder", lambda: BagOfWordsEncoder(SENTENCE_DIM))
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def release(tmp_path_factory):
+    return build_release(tmp_path_factory.mktemp("evaluator-stage"), CLIPS) / "InterAct"
+
+
+def run(release, out, *extra):
+    return interact("evaluator", "--release", str(release), "--out", str(out), "--epochs", "2",
+                    "--batch-size", "4", *extra, cwd=REPO)
+
+
+def test_it_writes_a_checkpoint_and_scores_and_the_seed_fixes_both(release, tmp_path):
+    first, second = run(release, tmp_path / "a", "--seed", "3"), run(release, tmp_path / "b", "--seed", "3")
+    assert first.returncode == 0, first.stderr[-3000:]
+    assert second.returncode == 0, second.stderr[-3000:]
+    scores = json.loads((tmp_path / "a" / "scores.json").read_text())
+    assert 0.0 <= scores["R@1"] <= scores["R@2"] <= scores["R@3"] <= 1.0
+    assert scores["chance"] == 1 / N_TEST and scores["n_train"] == N_TRAIN and scores["n_test"] == N_TEST
+    assert scores["epochs"] == 2 and scores["seed"] == 3
+    assert "evaluator: R@1" in first.stderr and str(tmp_path / "a") in first.stderr
+    assert json.loads((tmp_path / "b" / "scores.json").read_text()) == scores
+    a, b = (torch.load(tmp_path / d / "checkpoint.pt", weights_only=True)["state_dict"] for d in "ab")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    model, _ = load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": 77})
+    assert all(torch.equal(v, a[k]) for k, v in model.state_dict().items())
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: marker_set is 77; expected 67"):
+        load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": 67})
+
+
+def test_an_empty_test_split_exits_1_naming_it(tmp_path):
+    empty = build_release(tmp_path, NO_TEST) / "InterAct"
+    res = run(empty, tmp_path / "out")
+    assert res.returncode == 1
+    assert "split 'test'" in res.stderr and "the split is empty" in res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_missing_release_exits_1(tmp_path):
+    res = run(tmp_path / "nowhere", tmp_path / "out")
+    assert res.returncode == 1 and "no release folder here" in res.stderr
