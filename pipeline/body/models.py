@@ -178,7 +178,7 @@ def _plain_npz(path: Path, family: str, pad_shapedirs: bool = False) -> Path:
     named = path.name.split("_")[0].lower() == family
     if path.suffix == ".npz" and named and not needs_pad and not _has_object_arrays(path):
         return path
-    digest = hashlib.sha256(f"{path.resolve()}:{path.stat().st_mtime_ns}:{needs_pad}".encode()).hexdigest()[:16]
+    digest = _content_digest(str(path.resolve()), path.stat().st_mtime_ns, needs_pad)
     out = _private_cache() / f"{prefix}_{path.parent.name}-{path.stem}-{digest}.npz"
     # smplx opens the copy with allow_pickle=True: a copy holding an object array (planted,
     # or damaged) is rebuilt from the model file, never handed over.
@@ -198,6 +198,19 @@ def _plain_npz(path: Path, family: str, pad_shapedirs: bool = False) -> Path:
         np.savez(tmp, **arrays)
         os.replace(tmp, out)
     return out
+
+
+@lru_cache(maxsize=64)
+def _content_digest(path: str, mtime_ns: int, needs_pad: bool) -> str:
+    """The cache key of a model file's converted copy: a hash of its bytes (and the padding),
+    not of its path, so the same model written again elsewhere (every test session writes
+    the synthetic ones anew) reuses one copy instead of adding another 100-200 MB file to
+    the cache folder. ``mtime_ns`` only keys this memo."""
+    digest = hashlib.sha256(b"padded" if needs_pad else b"plain")
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:16]
 
 
 def _private_cache() -> Path:

@@ -160,3 +160,23 @@ def test_planted_cache_copy_is_rebuilt_not_loaded(tmp_path, body_models_root):
     assert again == copy and not _has_object_arrays(again)
     body_layer(tmp_path, "smplh", "female", num_betas=16, dtype=torch.float64)
     assert not marker.exists()
+
+
+def test_cache_copies_are_keyed_by_content_not_path(tmp_path, body_models_root):
+    """The same model file written to two folders (as every test session writes the synthetic
+    models anew) maps to one converted copy; a changed file gets its own."""
+    from pipeline.body.models import _plain_npz
+
+    data = dict(np.load(body_models_root / "smplh" / "SMPLH_FEMALE.npz"))
+    copies = []
+    for folder in ("a", "b"):
+        (tmp_path / folder / "smplh" / "female").mkdir(parents=True)
+        model = tmp_path / folder / "smplh" / "female" / "model.npz"
+        np.savez(model, **data)
+        copies.append(_plain_npz(model, "smplh", pad_shapedirs=True))
+    assert copies[0] == copies[1]
+    data["v_template"] = data["v_template"] + 1e-3
+    changed = tmp_path / "c" / "smplh" / "female" / "model.npz"
+    changed.parent.mkdir(parents=True)
+    np.savez(changed, **data)
+    assert _plain_npz(changed, "smplh", pad_shapedirs=True) != copies[0]
