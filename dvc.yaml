@@ -5,31 +5,15 @@ stages:
     cmd: interact synth-bodies
     deps:
       - pipeline/__init__.py
-      - pipeline/body/__init__.py
-      - pipeline/body/forward.py
-      - pipeline/body/kinematics.py
-      - pipeline/body/models.py
-      - pipeline/body/skinning.py
-      - pipeline/exec/__init__.py
-      - pipeline/exec/executors.py
-      - pipeline/features/__init__.py
-      - pipeline/features/clip.py
-      - pipeline/features/interaction.py
-      - pipeline/geometry/__init__.py
-      - pipeline/geometry/frames.py
-      - pipeline/geometry/nearest.py
-      - pipeline/geometry/rotations.py
+      - pipeline/body
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
       - pipeline/io
       - pipeline/motion/__init__.py
       - pipeline/motion/canonical.py
       - pipeline/motion/world.py
-      - pipeline/render/__init__.py
-      - pipeline/render/camera.py
-      - pipeline/render/clip.py
-      - pipeline/render/frame.py
-      - pipeline/render/raster.py
-      - pipeline/render/scene.py
-      - pipeline/render/video.py
+      - pipeline/render
       - pipeline/store
       - pipeline/synth
       - schemas
@@ -48,31 +32,15 @@ stages:
     deps:
       - ${synth.bodies_dir}
       - pipeline/__init__.py
-      - pipeline/body/__init__.py
-      - pipeline/body/forward.py
-      - pipeline/body/kinematics.py
-      - pipeline/body/models.py
-      - pipeline/body/skinning.py
-      - pipeline/exec/__init__.py
-      - pipeline/exec/executors.py
-      - pipeline/features/__init__.py
-      - pipeline/features/clip.py
-      - pipeline/features/interaction.py
-      - pipeline/geometry/__init__.py
-      - pipeline/geometry/frames.py
-      - pipeline/geometry/nearest.py
-      - pipeline/geometry/rotations.py
+      - pipeline/body
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
       - pipeline/io
       - pipeline/motion/__init__.py
       - pipeline/motion/canonical.py
       - pipeline/motion/world.py
-      - pipeline/render/__init__.py
-      - pipeline/render/camera.py
-      - pipeline/render/clip.py
-      - pipeline/render/frame.py
-      - pipeline/render/raster.py
-      - pipeline/render/scene.py
-      - pipeline/render/video.py
+      - pipeline/render
       - pipeline/store
       - pipeline/synth
       - schemas
@@ -97,12 +65,8 @@ stages:
         - pipeline/body/__init__.py
         - pipeline/body/forward.py
         - pipeline/body/models.py
-        - pipeline/exec/__init__.py
-        - pipeline/exec/executors.py
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/frames.py
-        - pipeline/geometry/nearest.py
-        - pipeline/geometry/rotations.py
+        - pipeline/exec
+        - pipeline/geometry
         - pipeline/io
         - pipeline/sources/__init__.py
         - pipeline/sources/base.py
@@ -157,32 +121,14 @@ stages:
         - data/resample/${key}
         - ${body_models.root}
         - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/forward.py
-        - pipeline/body/kinematics.py
-        - pipeline/body/models.py
-        - pipeline/body/skinning.py
+        - pipeline/body
         - pipeline/exec
-        - pipeline/features/__init__.py
-        - pipeline/features/clip.py
-        - pipeline/features/interaction.py
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/frames.py
-        - pipeline/geometry/nearest.py
-        - pipeline/geometry/rotations.py
+        - pipeline/features
+        - pipeline/geometry
         - pipeline/io
-        - pipeline/motion/__init__.py
-        - pipeline/motion/align.py
-        - pipeline/motion/align_config.py
-        - pipeline/motion/canonical.py
-        - pipeline/motion/clips.py
-        - pipeline/motion/ground.py
-        - pipeline/motion/world.py
+        - pipeline/motion
         - pipeline/store
-        - pipeline/text/__init__.py
-        - pipeline/text/annotations.py
-        - pipeline/text/data
-        - pipeline/text/prompts
+        - pipeline/text
         - schemas
         - stages/__init__.py
         - stages/align.py
@@ -205,12 +151,7 @@ stages:
         - data/align/${key}
         - ${body_models.root}
         - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/correspond.py
-        - pipeline/body/kinematics.py
-        - pipeline/body/marker_sets
-        - pipeline/body/models.py
-        - pipeline/body/skinning.py
+        - pipeline/body
         - pipeline/exec
         - pipeline/features
         - pipeline/geometry
@@ -244,8 +185,7 @@ stages:
     deps:
       - data/align/grab           # one per hand_limits.sources (tests/stages/test_correct_stages.py checks)
       - pipeline/__init__.py
-      - pipeline/exec/__init__.py
-      - pipeline/exec/executors.py
+      - pipeline/exec
       - pipeline/optim/__init__.py
       - pipeline/optim/hand_limits.py
       - pipeline/store
@@ -268,34 +208,15 @@ stages:
         - ${correct.hand_limits}     # the hand-limits stage's file
         - ${body_models.root}
         - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/kinematics.py
-        - pipeline/body/marker_sets
-        - pipeline/body/models.py
-        - pipeline/body/skinning.py
+        - pipeline/body
         - pipeline/exec
         - pipeline/features
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/frames.py
-        - pipeline/geometry/nearest.py
-        - pipeline/geometry/rotations.py
-        - pipeline/geometry/sdf.py
+        - pipeline/geometry
         - pipeline/io
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/optim/__init__.py
-        - pipeline/optim/clip_stage.py
-        - pipeline/optim/columns.py
-        - pipeline/optim/correct.py
-        - pipeline/optim/full_body.py
-        - pipeline/optim/hand_limits.py
-        - pipeline/optim/hands.py
-        - pipeline/optim/loop.py
-        - pipeline/optim/losses.py
-        - pipeline/optim/parametrisation.py
-        - pipeline/optim/runtime.py
-        - pipeline/optim/skinning.py
+        - pipeline/optim
         - pipeline/quality
         - pipeline/store
         - schemas
@@ -327,38 +248,16 @@ stages:
         - data/correct/${key}
         - ${body_models.root}
         - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/kinematics.py
-        - pipeline/body/marker_sets
-        - pipeline/body/models.py
-        - pipeline/body/skinning.py
+        - pipeline/body
         - pipeline/exec
         - pipeline/features
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/frames.py
-        - pipeline/geometry/nearest.py
-        - pipeline/geometry/rotations.py
-        - pipeline/geometry/sdf.py
+        - pipeline/geometry
         - pipeline/io
         - pipeline/motion/__init__.py
         - pipeline/motion/canonical.py
         - pipeline/motion/world.py
-        - pipeline/optim/__init__.py
-        - pipeline/optim/augment.py
-        - pipeline/optim/clip_stage.py
-        - pipeline/optim/columns.py
-        - pipeline/optim/loop.py
-        - pipeline/optim/losses.py
-        - pipeline/optim/offsets.py
-        - pipeline/optim/parametrisation.py
-        - pipeline/optim/runtime.py
-        - pipeline/quality/__init__.py
-        - pipeline/quality/clip.py
-        - pipeline/quality/distances.py
-        - pipeline/quality/metrics.py
-        - pipeline/quality/posed.py
-        - pipeline/quality/self_contact.py
-        - pipeline/quality/surface.py
+        - pipeline/optim
+        - pipeline/quality
         - pipeline/store
         - schemas
         - stages/__init__.py
@@ -478,8 +377,7 @@ stages:
       - data/split
       - metrics/quality
       - pipeline/__init__.py
-      - pipeline/exec/__init__.py
-      - pipeline/exec/executors.py
+      - pipeline/exec
       - pipeline/release
       - pipeline/store
       - schemas
@@ -506,29 +404,15 @@ stages:
       - metrics/quality
       - ${body_models.root}
       - pipeline/__init__.py
-      - pipeline/body/__init__.py
-      - pipeline/body/forward.py
-      - pipeline/body/kinematics.py
-      - pipeline/body/models.py
-      - pipeline/body/skinning.py
-      - pipeline/exec/__init__.py
-      - pipeline/exec/executors.py
-      - pipeline/features/__init__.py
-      - pipeline/features/clip.py
-      - pipeline/features/interaction.py
-      - pipeline/geometry/__init__.py
-      - pipeline/geometry/frames.py
-      - pipeline/geometry/nearest.py
-      - pipeline/geometry/rotations.py
+      - pipeline/body
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
       - pipeline/io
       - pipeline/motion/__init__.py
       - pipeline/motion/canonical.py
       - pipeline/motion/world.py
-      - pipeline/release/__init__.py
-      - pipeline/release/counts.py
-      - pipeline/release/files.py
-      - pipeline/release/index.py
-      - pipeline/release/inputs.py
+      - pipeline/release
       - pipeline/render
       - pipeline/store
       - schemas

@@ -23,7 +23,9 @@ body_models:
 
 executor:
   kind: process           # serial | process | ray
-  workers: 2
+  workers: 3              # processes in flight: the fixture's 3 clips per source then run at once on this
+                          # 2-core CI machine (with 2, the third clip ran alone on one core); on a big
+                          # build, the number of cores
   address: null           # Ray cluster address when kind: ray
   progress: true
 

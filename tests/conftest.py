@@ -3,15 +3,19 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
 import sys
 import time
+import uuid
+from collections import Counter
 from pathlib import Path
 
 import pytest
 import yaml
+from filelock import FileLock
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_REAL = REPO.parent / "shared" / "real"
@@ -20,6 +24,11 @@ REQUIRE_BUILD = "INTERACT_REQUIRE_BUILD"  # set (CI, after `dvc repro`): a fixtu
 # worker, so that `pytest -n auto --dist loadgroup` builds each once. Every other test is
 # grouped by its module (a module's fixtures are built once, too).
 GROUPED_FIXTURES = ("fixture_build", "clean_build")
+# The fixture_build tests of these modules form a second group, handed out last: the worker
+# that takes it (once the rest of the suite is done) waits for the first group's build and
+# reads it alongside, instead of idling while one worker runs every test of the build.
+LATE_BUILD_MODULES = ("tests/stages/test_correct_stages.py",)
+LATE_BUILD_GROUP = "fixture_build-late"
 
 
 if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per xdist worker: -n auto fills the cores
@@ -29,16 +38,34 @@ if os.environ.get("PYTEST_XDIST_WORKER"):  # one torch thread per xdist worker: 
 
 
 BUILD_LOG = REPO / ".fixture-build.log"
+BUILD_LOCK = REPO / ".fixture-build.lock"  # held by the worker that runs the build
+BUILD_DONE = REPO / ".fixture-build.done"  # {"run": test run id, "rc": exit code} of the last build
 _build_seconds: list[float] = []
+_LOCAL_RUN = uuid.uuid4().hex  # the run id where there is no xdist (one process)
+
+
+def _run_id(config) -> str:
+    """One id for every worker of this test run (xdist's testrunuid), else this process's."""
+    return getattr(config, "workerinput", {}).get("testrunuid") or _LOCAL_RUN
+
+
+def _build_rc(run: str) -> int | None:
+    """The exit code of this run's build where a worker already ran it, else None."""
+    try:
+        done = json.loads(BUILD_DONE.read_text())
+    except (OSError, ValueError):
+        return None
+    return done.get("rc") if done.get("run") == run else None
 
 
 @pytest.fixture(scope="session")
-def fixture_build() -> Path:
+def fixture_build(request) -> Path:
     """This checkout, with its SYNTHETIC fixture build (data/, metrics/) made by the
     README's main job, `dvc repro` with the default params, the first time a test asks for
     it: DVC rebuilds only what is out of date, so on a built checkout it costs a status
-    check. Its output goes to .fixture-build.log. Skips where params.yaml builds the real
-    dataset (the tests never run a real build)."""
+    check. Its output goes to .fixture-build.log. The workers of one run share it: the first
+    to ask builds under a file lock, the others wait for it and read its exit code. Skips
+    where params.yaml builds the real dataset (the tests never run a real build)."""
     params = yaml.safe_load((REPO / "params.yaml").read_text())
     if not params.get("synthetic"):
         pytest.skip("params.yaml has synthetic: false (a real build); the fixture-build tests need the default params")
@@ -46,13 +73,19 @@ def fixture_build() -> Path:
     dvc = shutil.which("dvc", path=str(bin_dir)) or shutil.which("dvc")
     if dvc is None:
         pytest.fail("the fixture build needs DVC: install the project with `pip install -e '.[dev,synth]'`")
-    started = time.perf_counter()
-    with BUILD_LOG.open("w") as log:
-        env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
-        rc = subprocess.run([dvc, "repro"], cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT).returncode
-    _build_seconds.append(time.perf_counter() - started)
-    with BUILD_LOG.open("a") as log:  # the last line, for CI (an xdist worker's summary is not printed)
-        log.write(f"fixture build (`dvc repro`): {_build_seconds[-1]:.0f} s, exit {rc}\n")
+    run = _run_id(request.config)
+    with FileLock(BUILD_LOCK):
+        rc = _build_rc(run)
+        if rc is None:
+            started = time.perf_counter()
+            with BUILD_LOG.open("w") as log:
+                env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ.get('PATH', '')}"}
+                rc = subprocess.run([dvc, "repro"], cwd=REPO, env=env, stdout=log,
+                                    stderr=subprocess.STDOUT).returncode
+            _build_seconds.append(time.perf_counter() - started)
+            with BUILD_LOG.open("a") as log:  # the last line, for CI (an xdist worker's summary is not printed)
+                log.write(f"fixture build (`dvc repro`): {_build_seconds[-1]:.0f} s, exit {rc}\n")
+            BUILD_DONE.write_text(json.dumps({"run": run, "rc": rc}))
     if rc != 0:
         pytest.fail(f"the fixture build `dvc repro` failed (exit {rc}); the end of {BUILD_LOG}:\n"
                     + BUILD_LOG.read_text()[-6000:])
@@ -64,12 +97,31 @@ def pytest_terminal_summary(terminalreporter):
         terminalreporter.write_line(f"fixture build (`dvc repro`, log in {BUILD_LOG.name}): {_build_seconds[0]:.0f} s")
 
 
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False  # the order pytest_collection_modifyitems makes is the schedule
+
+
+def _group(item) -> str:
+    names = getattr(item, "fixturenames", ())
+    groups = [name for name in GROUPED_FIXTURES if name in names]
+    if groups == ["fixture_build"] and item.nodeid.split("::")[0] in LATE_BUILD_MODULES:
+        return LATE_BUILD_GROUP
+    return groups[0] if groups else item.nodeid.split("::")[0]
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        groups = [name for name in GROUPED_FIXTURES if name in getattr(item, "fixturenames", ())]
-        item.add_marker(pytest.mark.xdist_group(groups[0] if groups else item.nodeid.split("::")[0]))
-    # the fixture build first: its worker runs `dvc repro` while the others take the rest
-    items.sort(key=lambda item: "fixture_build" not in getattr(item, "fixturenames", ()))
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
+    # xdist hands out groups in this order: the fixture build first (its worker runs `dvc
+    # repro` while the others take the rest), then the largest groups, the late build group last
+    size = Counter(_group(item) for item in items)
+
+    def rank(item):
+        group = _group(item)
+        return (group == LATE_BUILD_GROUP) - (group == "fixture_build"), -size[group], group
+
+    items.sort(key=rank)
 
 
 @pytest.hookimpl(wrapper=True)

@@ -1,0 +1,1 @@
+"""Body models: loading SMPL-H / SMPL-X files, forward kinematics and skinning, marker sets."""

@@ -30,6 +30,7 @@ import yaml
 PROJECT_PACKAGES = ("pipeline", "stages", "schemas")
 CLI_MODULE = "stages.cli"
 DATA_SUFFIXES = {".json", ".yaml", ".yml", ".txt", ".md", ".npy", ".npz", ".csv"}
+PACKAGE_SHARE = 0.5  # a pipeline package stands for its files where a stage runs this share of them
 
 
 @dataclass(frozen=True)
@@ -236,10 +237,14 @@ def is_code_dep(dep: str) -> bool:
 
 
 def minimal_cover(files: Iterable[str], root: Path) -> list[str]:
-    """Shortest list of paths covering ``files``: a folder stands for its files where every
-    code and data file under it is in ``files`` (``schemas``, which every stage imports
-    whole), else files are listed. Each dep is four lines of dvc.lock, which DVC parses and
-    rewrites in full after every stage it runs: fewer entries make a build faster."""
+    """Short list of paths covering ``files``: a package folder of ``pipeline`` stands for
+    its files where the stage runs at least ``PACKAGE_SHARE`` of them, any other folder
+    (``schemas``, which every stage imports whole) where it runs all of them; else files
+    are listed. Each dep is four lines of dvc.lock, which DVC parses and rewrites in full
+    after every stage it runs (68 stages x ~1700 deps made that 150 s of a fixture build):
+    a folder that stands for a few files a stage does not run costs that stage a rerun when
+    one of them changes (its outputs then hash the same, so nothing downstream reruns); a
+    file it runs is never left out."""
     wanted = set(files)
 
     def all_files(folder: Path) -> set[str]:
@@ -247,13 +252,20 @@ def minimal_cover(files: Iterable[str], root: Path) -> list[str]:
                 if p.is_file() and (p.suffix == ".py" or p.suffix in DATA_SUFFIXES)
                 and "__pycache__" not in p.parts}
 
+    def stands_for(folder: str) -> bool:
+        every = all_files(root / folder)
+        used = len(every & wanted)
+        if folder.startswith("pipeline/"):
+            return used >= PACKAGE_SHARE * len(every)
+        return folder in PROJECT_PACKAGES[1:] and every <= wanted  # stages, schemas: whole or not at all
+
     out: set[str] = set()
     for f in sorted(wanted):
         parts = f.split("/")
         chosen = f
-        for depth in range(1, len(parts)):  # the highest package folder fully wanted
+        for depth in range(1, len(parts)):  # the highest folder that may stand for it
             folder = "/".join(parts[:depth])
-            if all_files(root / folder) <= wanted:
+            if folder != "pipeline" and stands_for(folder):
                 chosen = folder
                 break
         out.add(chosen)
@@ -281,7 +293,8 @@ def group_code_deps(stages: Iterable[StageCode], root: Path) -> dict[str, list[s
               if all(t.replace("${key}", k) in fs for k, fs in by_key.items())}
         extra |= {t.replace("${key}", k) for t in templated - ok for k in by_key
                   if t.replace("${key}", k) in by_key[k]}
-        out[name] = [*minimal_cover(common | extra, root), *sorted(ok)]
+        cover = minimal_cover(common | extra, root)
+        out[name] = [*cover, *sorted(t for t in ok if not covered(t, cover))]
     return out
 
 

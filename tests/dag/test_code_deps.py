@@ -104,13 +104,43 @@ def test_imports_of_every_kind_are_followed(tmp_path):
     assert "pipeline.a.b" in named.modules
 
 
-def test_cover_uses_a_folder_only_when_all_of_it_is_needed(tmp_path):
+def test_cover_lists_a_package_folder_where_the_stage_runs_half_of_it(tmp_path):
     root = _package(tmp_path, {"pipeline/__init__.py": "", "pipeline/p/__init__.py": "",
-                               "pipeline/p/one.py": "", "pipeline/p/two.py": ""})
-    assert minimal_cover({"pipeline/p/__init__.py", "pipeline/p/one.py"}, root) == \
-        ["pipeline/p/__init__.py", "pipeline/p/one.py"]
-    assert minimal_cover({"pipeline/p/__init__.py", "pipeline/p/one.py", "pipeline/p/two.py"}, root) == \
-        ["pipeline/p"]
+                               "pipeline/p/one.py": "", "pipeline/p/two.py": "", "pipeline/p/three.py": "",
+                               "schemas/__init__.py": "", "schemas/a.py": "", "stages/__init__.py": "",
+                               "stages/s.py": "", "stages/t.py": ""})
+    assert minimal_cover({"pipeline/p/__init__.py", "pipeline/p/one.py"}, root) == ["pipeline/p"]  # 2 of 4
+    assert minimal_cover({"pipeline/p/one.py"}, root) == ["pipeline/p/one.py"]  # 1 of 4: listed
+    assert minimal_cover({"pipeline/__init__.py"}, root) == ["pipeline/__init__.py"]  # never all of pipeline
+    # schemas and stages stand as folders only whole: a stage never depends on another stage's module
+    assert minimal_cover({"schemas/__init__.py", "schemas/a.py", "stages/__init__.py", "stages/s.py"}, root) == \
+        ["schemas", "stages/__init__.py", "stages/s.py"]
+
+
+def test_dvc_sees_a_changed_file_under_a_folder_dep_and_not_its_bytecode(tmp_path, monkeypatch):
+    """With the project's .dvcignore, real DVC: editing a module under a folder dep shows the
+    stage as changed; the __pycache__ Python writes there on import does not."""
+    from dvc.repo import Repo
+
+    shutil.copy(ROOT / ".dvcignore", tmp_path / ".dvcignore")
+    _package(tmp_path, {"pkg/mod.py": "X = 1\n",
+                        "dvc.yaml": """\
+                            stages:
+                              use:
+                                cmd: python -c "open('out.txt', 'w').write('x')"
+                                deps: [pkg]
+                                outs: [out.txt]
+                            """})
+    Repo.init(str(tmp_path), no_scm=True)
+    monkeypatch.chdir(tmp_path)  # DVC resolves the default target (dvc.yaml) from the working folder
+    with Repo(str(tmp_path)) as repo:
+        repo.reproduce()
+        assert repo.status() == {}
+        (tmp_path / "pkg" / "__pycache__").mkdir()
+        (tmp_path / "pkg" / "__pycache__" / "mod.cpython-311.pyc").write_bytes(b"bytecode")
+        assert repo.status() == {}, "bytecode under a code dep made the stage look changed"
+        (tmp_path / "pkg" / "mod.py").write_text("X = 2\n")
+        assert "use" in repo.status()
 
 
 def test_foreach_members_share_a_key_template(repo_stages):
