@@ -122,6 +122,23 @@ def pytest_collection_modifyitems(config, items):
         return (group == LATE_BUILD_GROUP) - (group == "fixture_build"), -size[group], group
 
     items.sort(key=rank)
+    _niceness["build in this run"] = size["fixture_build"] > 0
+
+
+# While one worker runs the fixture build, the others run their tests at a lower priority:
+# the build (the longest path of the run) then takes the cores it can use, and the tests
+# fill the ones it leaves idle (its single-process stages, DVC's bookkeeping between them).
+BUILD_NICENESS = 10
+_niceness: dict[str, bool] = {}
+
+
+def pytest_runtest_setup(item):
+    if (not os.environ.get("PYTEST_XDIST_WORKER") or not hasattr(os, "nice") or _niceness.get("lowered")
+            or not _niceness.get("build in this run") or _group(item) in ("fixture_build", LATE_BUILD_GROUP)
+            or _build_rc(_run_id(item.config)) is not None):
+        return
+    os.nice(BUILD_NICENESS)  # for the rest of this worker's session: a process cannot raise it back
+    _niceness["lowered"] = True
 
 
 @pytest.hookimpl(wrapper=True)

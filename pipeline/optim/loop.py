@@ -12,6 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
+import torch._dynamo  # noqa: F401  torch.optim's first step imports it (~2.5 s): with this module, a
+# process pool's forked workers inherit it instead of each importing it again
 
 
 @dataclass

@@ -59,9 +59,20 @@ def test_toolkit_imports_without_the_extra():
 
 
 def test_synth_commands_name_the_extra(tmp_path):
-    for command in ("synth-bodies", "synth-sources", "synth-preview"):
-        res = _run(f"from stages.cli import app\napp([{command!r}, '--out', {str(tmp_path / 'out')!r}])\n")
-        assert res.returncode == 1, (command, res.stderr[-2000:])
-        assert "'synth' extra" in res.stderr and "pip install -e '.[synth]'" in res.stderr, res.stderr[-2000:]
-        assert "Traceback" not in res.stderr, res.stderr[-2000:]
-        assert not (tmp_path / "out").exists()
+    commands = ("synth-bodies", "synth-sources", "synth-preview")
+    res = _run(  # one process for the three (each run imports the toolkit anew otherwise)
+        "from stages.cli import app\n"
+        f"for command in {commands!r}:\n"
+        "    print('@@', command, file=sys.stderr, flush=True)\n"
+        "    try:\n"
+        f"        app([command, '--out', {str(tmp_path / 'out')!r}])\n"
+        "    except SystemExit as end:\n"
+        "        print('@@ exit', end.code, file=sys.stderr, flush=True)\n"
+    )
+    runs = res.stderr.split("@@ ")[1:]
+    assert [r.split()[0] for r in runs[::2]] == list(commands), res.stderr[-3000:]
+    for command, message, end in zip(commands, runs[::2], runs[1::2], strict=True):
+        assert end.split() == ["exit", "1"], (command, res.stderr[-2000:])
+        assert "'synth' extra" in message and "pip install -e '.[synth]'" in message, message[-2000:]
+        assert "Traceback" not in message, message[-2000:]
+    assert not (tmp_path / "out").exists()

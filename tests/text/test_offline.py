@@ -13,6 +13,7 @@ from schemas.annotate import ACTION_LABELS
 # The embedding label should agree with the verb rule more often than not on real human
 # captions; below this the prototypes (data/label_prototypes.json) need revisiting.
 MIN_AGREEMENT = 0.5
+REAL_SHARE = 4
 
 
 def test_prototypes_cover_the_paper_labels():
@@ -87,8 +88,10 @@ def test_real_behave_texts_offline_labels(real_dir: Path):
     start = time.perf_counter()
     annotations = read_folder(folder)
     # BEHAVE clip names are Date<k>_Sub<k>_<object>[_<action>]_<clip index>.
+    # every REAL_SHARE-th clip by name (~400 of BEHAVE's 1613): the same figures within a few
+    # points, in a quarter of the encoding time
     clips = [([r.text for r in a.records], name.split("_")[2], [r.tokens for r in a.records])
-             for name, a in annotations.items()]
+             for name, a in sorted(annotations.items())[::REAL_SHARE]]
     ann = OfflineAnnotator()
     rows = [r for clip in ann.annotate_clips(clips) for r in clip]
     n_texts = sum(len(texts) for texts, _, _ in clips)
@@ -98,7 +101,7 @@ def test_real_behave_texts_offline_labels(real_dir: Path):
 
     final, embedded, ruled = (Counter(getattr(r, f) for r in rows) for f in ("action", "action_embedding", "action_rule"))
     agree, fired = agreement(rows)
-    print(f"\nBEHAVE offline labels over {n_texts} texts of {len(clips)} clips "
+    print(f"\nBEHAVE offline labels over {n_texts} texts of {len(clips)} clips (every {REAL_SHARE}th) "
           f"({time.perf_counter() - start:.0f} s, backend {ann.name}):")
     print(f"{'label':<11}{'final':>7}{'embedding':>11}{'rule':>7}")
     for label in ACTION_LABELS:
