@@ -38,6 +38,7 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "release": ("stages.release", "release", DATA),
     "card": ("stages.card", "card", DATA),
     "evaluator": ("stages.evaluator", "evaluator", BENCH),
+    "evaluate": ("stages.evaluate", "evaluate", BENCH),
     "render": ("stages.render", "render", TOOLS),
     "dag": ("stages.dag_cmd", "app", TOOLS),
 }

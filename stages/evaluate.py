@@ -1,0 +1,66 @@
+"""``interact evaluate``: score a predictions file (pipeline/bench/scoring/predictions.py) on
+the test split of a task of a release, or with --ground-truth the test split itself (the
+"Ground Truth" row), and write the figures as JSON (pipeline/bench/scoring/score.py).
+
+Text metrics (t2i, a2i) need --checkpoint, an `interact evaluator` checkpoint; without it
+they are listed as not computed. Not a DVC stage yet, so it takes its paths as options.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import typer
+
+from schemas.split import TASKS
+from stages.common import console, fail
+
+
+def sentence_embedder():
+    """The frozen text model the evaluator's text head sits on (offline Sentence-BERT)."""
+    from pipeline.text.embedding import SentenceEncoder  # here: it loads torch
+
+    return SentenceEncoder()
+
+
+def evaluate(
+    task: str = typer.Option(..., "--task", help=f"The task: one of {', '.join(TASKS)}."),
+    release: Path = typer.Option(..., "--release", help="A release folder (data/release/<InterAct|InterAct-X>)."),
+    predictions: Path | None = typer.Option(None, "--predictions", help="The model's predictions file (.npz, "
+                                            "format in pipeline/bench/scoring/predictions.py)."),
+    ground_truth: bool = typer.Option(False, "--ground-truth", help="Score the test split's own ground truth "
+                                      "instead of a predictions file."),
+    checkpoint: Path | None = typer.Option(None, "--checkpoint", help="Evaluator checkpoint.pt for the text "
+                                           "metrics of t2i / a2i."),
+    out: Path | None = typer.Option(None, "--out", help="Metrics file to write (default metrics/<task>.json)."),
+) -> None:
+    """Score predictions (or the ground truth) on a task's test split; write metrics JSON."""
+    # here: torch loads only when the command runs
+    from pipeline.bench.scoring import score
+    from pipeline.bench.scoring.predictions import read_predictions
+
+    if task not in TASKS:
+        fail(f"--task {task!r}: expected one of {list(TASKS)}")
+    if ground_truth == (predictions is not None):
+        fail("give either --predictions FILE or --ground-truth (one of them)")
+    out = out or Path("metrics") / f"{task}.json"
+    if out.is_dir():
+        fail(f"--out {out}: a folder is there; expected a .json file path")
+    try:
+        if ground_truth:
+            scored = score.ground_truth_predictions(task, release)
+        else:
+            scored = read_predictions(predictions, score.prediction_layout(task, release))
+        embedder = sentence_embedder() if checkpoint is not None and task in score.TEXT_TASKS else None
+        report = score.score_predictions(task, release, scored, checkpoint, embedder)
+    except (OSError, ValueError) as err:
+        fail(str(err))
+    report = {**report, "release": str(release),
+              "predictions": "ground truth" if ground_truth else str(predictions),
+              "checkpoint": None if checkpoint is None else str(checkpoint)}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    shown = ", ".join(f"{k} {v:.4g}" for k, v in report["metrics"].items())
+    console.print(f"evaluate {task}: {report['n_samples']} test samples: {shown}; not computed: "
+                  f"{', '.join(report['not_computed']) or 'none'} -> {out}", highlight=False)
