@@ -110,6 +110,11 @@ def score_predictions(task: str, release_dir: str | os.PathLike, predictions: Pr
         raise ValueError(f"{release_dir}: scoring needs the groups human (markers) and object {OBJECT}; "
                          f"the dataset has {dataset.representation}")
     index = {(s, int(f)): i for i, (s, f) in enumerate(zip(predictions.seq_id, predictions.start, strict=True))}
+    missing = [(dataset.clips[c]["seq_id"], s) for c, s, _ in dataset.samples
+               if (dataset.clips[c]["seq_id"], s) not in index]
+    if missing or len(index) != len(dataset):
+        raise ValueError(f"predictions of {len(index)} samples lack {len(missing)} of the {len(dataset)} {task} "
+                         f"test samples (first {missing[:3]}); read them with read_predictions, which checks")
     objects = StageReader(release_dir).objects()
     has_sdf = all(all(k in objects[c["object"]] for k in ASSET_KEYS) for c in dataset.clips)
     sdf = {k: ObjectSDF(v, dtype=torch.float64) for k, v in objects.items()} if has_sdf else {}

@@ -24,6 +24,7 @@ from pipeline.geometry.rotations import (
     rotation_6d_to_matrix,
 )
 from pipeline.store import StageReader
+from tests.bench.evaluator.clips import CLIPS
 from tests.text.fakes import BagOfWordsEncoder
 
 KINEMATIC = ("o2h", "h2o", "p2f", "t2i", "a2i")
@@ -145,3 +146,30 @@ def test_text_metrics_with_a_checkpoint(release, truth, checkpoint):
     assert "FID" not in gt["not_computed"] and "Multimodality" in gt["not_computed"]
     off = with_groups(truth["t2i"], human=shifted_markers(truth["t2i"].groups["human"], [0.5, 0, 0]))
     assert score_predictions("t2i", release, off, checkpoint, encoder)["metrics"]["FID"] > 1e-3
+
+
+def test_penetration_and_contact_ratio_where_the_objects_carry_an_sdf(tmp_path, monkeypatch):
+    """SYNTHETIC objects whose SDF grid reads -0.01 m everywhere in a 40 m box (every marker
+    is inside it): every marker penetrates by 0.01 m and is within the 0.02 m contact band."""
+    import tests.bench.data.factories as factories
+
+    plain = factories.object_assets
+
+    def with_sdf(name, rng):
+        return {**plain(name, rng), "sdf_values": np.full((2, 2, 2), -0.01, dtype=np.float32),
+                "sdf_origin": np.full(3, -20.0, dtype=np.float32), "sdf_spacing": np.float32(40.0)}
+
+    monkeypatch.setattr(factories, "object_assets", with_sdf)
+    release = factories.build_release(tmp_path, CLIPS) / "InterAct"
+    report = score_predictions("o2h", release, ground_truth_predictions("o2h", release))
+    assert report["metrics"]["penetration_m"] == pytest.approx(0.01, rel=1e-5)
+    assert report["metrics"]["contact_ratio"] == 1.0
+    assert "penetration_m" not in report["not_computed"]
+
+
+def test_predictions_that_miss_a_sample_are_refused(release, truth):
+    gt = truth["o2h"]
+    fewer = dataclasses.replace(gt, seq_id=gt.seq_id[1:], start=gt.start[1:],
+                                groups={g: v[1:] for g, v in gt.groups.items()})
+    with pytest.raises(ValueError, match=r"predictions of 4 samples lack 1 of the 5 o2h test samples"):
+        score_predictions("o2h", release, fewer)
