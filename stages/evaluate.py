@@ -52,9 +52,13 @@ def evaluate(
             scored = score.ground_truth_predictions(task, release)
         else:
             scored = read_predictions(predictions, score.prediction_layout(task, release))
-        embedder = sentence_embedder() if checkpoint is not None and task in score.TEXT_TASKS else None
+        if checkpoint is not None and task not in score.TEXT_TASKS:
+            console.print(f"evaluate {task}: --checkpoint is for the text metrics of "
+                          f"{'/'.join(score.TEXT_TASKS)}; not used", highlight=False)
+            checkpoint = None
+        embedder = sentence_embedder() if checkpoint is not None else None
         report = score.score_predictions(task, release, scored, checkpoint, embedder)
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, ImportError) as err:  # ImportError: the sentence model's package
         fail(str(err))
     report = {**report, "release": str(release),
               "predictions": "ground truth" if ground_truth else str(predictions),

@@ -123,3 +123,11 @@ def test_a_missing_release_or_checkpoint_exits_1(release, tmp_path):
     res = run(release, "t2i", "--ground-truth", "--checkpoint", str(tmp_path / "none.pt"),
               "--out", str(tmp_path / "m.json"))
     assert res.returncode == 1 and f"{tmp_path / 'none.pt'}: no checkpoint here" in " ".join(res.stderr.split())
+
+
+def test_a_checkpoint_for_a_kinematic_task_is_noted_and_not_used(release, tmp_path):
+    res = run(release, "o2h", "--ground-truth", "--checkpoint", str(tmp_path / "none.pt"),
+              "--out", str(tmp_path / "m.json"))
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "--checkpoint is for the text metrics of t2i/a2i; not used" in res.stderr
+    assert json.loads((tmp_path / "m.json").read_text())["checkpoint"] is None

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -138,7 +138,7 @@ def read_predictions(path: str | os.PathLike, layout: Layout) -> Predictions:
 
 def _check_samples(path: Path, layout: Layout, seq_id: Sequence[str], start: Sequence[int]) -> None:
     expected = set(layout.samples)
-    starts: Mapping[str, list[int]] = {}
+    starts: dict[str, list[int]] = {}
     for s, f in layout.samples:
         starts.setdefault(s, []).append(f)
     seen = set()

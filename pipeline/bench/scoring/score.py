@@ -184,7 +184,8 @@ def text_metrics(task: str, release_dir: str | os.PathLike, predictions: Predict
     names = ("FID", "R@1", "R@2", "R@3", "MM_Dist", "Diversity")
     not_computed = {"Multimodality": "needs several generations per text; a predictions file holds one per sample"}
     if checkpoint is None or embedder is None:
-        why = "needs the trained evaluator: give its checkpoint (interact evaluator writes checkpoint.pt)"
+        why = ("needs the trained evaluator: give its checkpoint (interact evaluator writes checkpoint.pt)"
+               if checkpoint is None else "needs the sentence model the evaluator was trained on (embedder)")
         return {}, {**{n: why for n in names}, **not_computed}
     from pipeline.bench.evaluator.features import GROUPS, interaction_frames
     from pipeline.bench.evaluator.run import load_checkpoint
