@@ -1,13 +1,13 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
 from schemas.params import SOURCE_NAMES, ParamsError, load_params
+from tests.stages.conftest import interact
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -54,8 +54,7 @@ def test_bad_params_message_names_key_value_and_allowed(tmp_path, case):
 def test_cli_exits_2_before_any_work(tmp_path, case):
     edit, pattern = BAD[case]
     path = _with(tmp_path, edit)
-    res = subprocess.run([sys.executable, "-m", "stages.cli", "params", "check", "-p", str(path)],
-                         capture_output=True, text=True, cwd=REPO)
+    res = _cli("params", "check", "-p", str(path))
     assert res.returncode == 2, res.stderr
     assert "error:" in res.stderr and str(path) in res.stderr
 
@@ -70,7 +69,7 @@ def test_not_yaml_and_missing_file(tmp_path):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "stages.cli", *args], capture_output=True, text=True, cwd=REPO)
+    return interact(*args, cwd=REPO)  # the CLI's own app in this process (tests/stages/conftest.py)
 
 
 CONFLICTS = {

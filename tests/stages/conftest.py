@@ -52,7 +52,7 @@ def interact(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
     from stages.cli import COMMANDS, build_app
 
-    app = build_app([args[0]] if args[0] in COMMANDS else COMMANDS)
+    app = build_app([args[0]] if args[0] in COMMANDS else [] if args[0] == "params" else COMMANDS)
     with contextlib.chdir(cwd):
         res = CliRunner().invoke(app, list(args), prog_name="interact")
     stderr = res.stderr

@@ -102,6 +102,7 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
     written_by_id = {f"{source}/{name}": c for c in written for name in (c["clip"], c["native_name"])}
     rows = {c: aligned.row(c) for c in aligned.seq_ids}
     bases, origin = match_truth(truth, rows)
+    layers: dict[tuple, object] = {}
     for clip_id, row in rows.items():
         base = bases[clip_id]
         if base is None:
@@ -115,9 +116,13 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
         family, gender = t_row["body_model"], t_row["gender"]
         key = f"v_template/{row['subject']}"
         v_tpl = np.asarray(aligned.statics()[key][...]) if source == "grab" else None
-        layer_a = body_layer(root, family, row["gender"], num_betas=10 if v_tpl is not None else 16,
-                             v_template=v_tpl, dtype=torch.float64)
-        layer_t = body_layer(root, family, gender, num_betas=16, dtype=torch.float64)
+        if (family, row["gender"], key) not in layers:  # a layer per body, not per clip
+            layers[family, row["gender"], key] = body_layer(
+                root, family, row["gender"], num_betas=10 if v_tpl is not None else 16, v_template=v_tpl,
+                dtype=torch.float64)
+        if (family, gender) not in layers:
+            layers[family, gender] = body_layer(root, family, gender, num_betas=16, dtype=torch.float64)
+        layer_a, layer_t = layers[family, row["gender"], key], layers[family, gender]
         va = body_vertices(layer_a, a, aligned.static(clip_id, "betas")[: layer_a.num_betas])
         vt = body_vertices(layer_t, t, truth.static(base, "betas"))
         R, shift = yaw_fit(va.reshape(-1, 3), vt.reshape(-1, 3))
