@@ -12,8 +12,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
-import torch._dynamo  # noqa: F401  torch.optim's first step imports it (~2.5 s): with this module, a
+
+# torch.optim's first step imports torch._dynamo (~2.5 s): imported with this module, so that a
 # process pool's forked workers inherit it instead of each importing it again
+import torch._dynamo  # noqa: F401
 
 
 @dataclass
