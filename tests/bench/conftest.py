@@ -1,4 +1,4 @@
-"""One torch thread for the evaluator tests (a 2-core machine shared with other jobs)."""
+"""One torch thread for the benchmark tests (a 2-core machine shared with other jobs)."""
 
 from __future__ import annotations
 
