@@ -246,14 +246,17 @@ def minimal_cover(files: Iterable[str], root: Path) -> list[str]:
     one of them changes (its outputs then hash the same, so nothing downstream reruns); a
     file it runs is never left out."""
     wanted = set(files)
+    listed: dict[str, set[str]] = {}
 
-    def all_files(folder: Path) -> set[str]:
-        return {p.relative_to(root).as_posix() for p in folder.rglob("*")
-                if p.is_file() and (p.suffix == ".py" or p.suffix in DATA_SUFFIXES)
-                and "__pycache__" not in p.parts}
+    def all_files(folder: str) -> set[str]:
+        if folder not in listed:
+            listed[folder] = {p.relative_to(root).as_posix() for p in (root / folder).rglob("*")
+                              if p.is_file() and (p.suffix == ".py" or p.suffix in DATA_SUFFIXES)
+                              and "__pycache__" not in p.parts}
+        return listed[folder]
 
     def stands_for(folder: str) -> bool:
-        every = all_files(root / folder)
+        every = all_files(folder)
         used = len(every & wanted)
         if folder.startswith("pipeline/"):
             return used >= PACKAGE_SHARE * len(every)

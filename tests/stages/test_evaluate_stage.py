@@ -8,7 +8,6 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 import stages.evaluate
 from pipeline.bench.evaluator.model import SENTENCE_DIM, TINY
@@ -22,12 +21,8 @@ from tests.text.fakes import BagOfWordsEncoder
 
 
 @pytest.fixture(autouse=True)
-def quick(monkeypatch):
+def quick(monkeypatch, one_torch_thread):
     monkeypatch.setattr(stages.evaluate, "sentence_embedder", lambda: BagOfWordsEncoder(SENTENCE_DIM))
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")

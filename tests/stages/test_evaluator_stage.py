@@ -19,12 +19,8 @@ from tests.text.fakes import BagOfWordsEncoder
 
 
 @pytest.fixture(autouse=True)
-def quick(monkeypatch):
+def quick(monkeypatch, one_torch_thread):
     monkeypatch.setattr(stages.evaluator, "sentence_embedder", lambda: BagOfWordsEncoder(SENTENCE_DIM))
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture(scope="module")

@@ -70,6 +70,11 @@ class TextEmbedder(Protocol):
     def encode(self, texts: Sequence[str]) -> np.ndarray: ...
 
 
+def sample_index(predictions: Predictions) -> dict[tuple[str, int], int]:
+    """(seq_id, start) -> the sample's row in ``predictions``."""
+    return {(s, int(f)): i for i, (s, f) in enumerate(zip(predictions.seq_id, predictions.start, strict=True))}
+
+
 def scored_dataset(task: str, release_dir: str | os.PathLike, normalisation=None) -> TaskDataset:
     """The task's test-split dataset (ValueError naming release, task and split where it is empty)."""
     return task_dataset(task, release_dir, "test", normalisation=normalisation)
@@ -109,7 +114,7 @@ def score_predictions(task: str, release_dir: str | os.PathLike, predictions: Pr
     if dataset.representation.get("object") != OBJECT or "human" not in dataset.representation:
         raise ValueError(f"{release_dir}: scoring needs the groups human (markers) and object {OBJECT}; "
                          f"the dataset has {dataset.representation}")
-    index = {(s, int(f)): i for i, (s, f) in enumerate(zip(predictions.seq_id, predictions.start, strict=True))}
+    index = sample_index(predictions)
     missing = [(dataset.clips[c]["seq_id"], s) for c, s, _ in dataset.samples
                if (dataset.clips[c]["seq_id"], s) not in index]
     if missing or len(index) != len(dataset):
@@ -194,7 +199,7 @@ def text_metrics(task: str, release_dir: str | os.PathLike, predictions: Predict
     dataset = scored_dataset(task, release_dir, normalisation="train")  # the evaluator's input statistics
     model, _ = load_checkpoint(Path(checkpoint), {"representation": {g: list(dataset.representation[g])
                                                                       for g in GROUPS}, "marker_set": N_MARKERS})
-    index = {(s, int(f)): i for i, (s, f) in enumerate(zip(predictions.seq_id, predictions.start, strict=True))}
+    index = sample_index(predictions)
     texts, generated, real = [], [], []
     for i, (c, start, _) in enumerate(dataset.samples):
         sample = dataset[i]
