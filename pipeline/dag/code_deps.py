@@ -214,20 +214,30 @@ def check_stages(dvc_root: Path, code_root: Path | None = None) -> list[StageCod
     """Every stage of ``dvc_root``'s dvc.yaml (foreach expanded by DVC itself) with the code
     files its command runs and the ones its deps miss. ``code_root`` holds the project's
     packages (default: ``dvc_root``)."""
+    import tempfile
+
     from dvc.repo import Repo
 
     code_root = Path(code_root or dvc_root).resolve()
     dvc_root = Path(dvc_root).resolve()
     commands = subcommand_modules(code_root)
     out: list[StageCode] = []
-    with Repo(str(dvc_root), config={"core": {"no_scm": True}}) as repo:  # reads dvc.yaml only
-        for stage in repo.index.stages:
-            cmd = stage.cmd if isinstance(stage.cmd, str) else " && ".join(stage.cmd)
-            deps = tuple(str(d.def_path) for d in stage.deps)
-            module, source = command_module(cmd, commands)
-            files = tuple(sorted(command_files(module, code_root, source))) if module else ()
-            missing = tuple(f for f in files if not covered(f, deps))
-            out.append(StageCode(stage.name, cmd, files, deps, missing))
+    # DVC reads dvc.lock beside dvc.yaml, and a `dvc repro` running meanwhile may have it
+    # half-written (an empty lock fails DVC's schema): read a copy without it.
+    with tempfile.TemporaryDirectory(prefix="interact-dag-") as tmp:
+        copy = Path(tmp)
+        (copy / ".dvc").mkdir()
+        for name in ("dvc.yaml", "params.yaml"):
+            if (dvc_root / name).is_file():
+                (copy / name).write_bytes((dvc_root / name).read_bytes())
+        with Repo(str(copy), config={"core": {"no_scm": True}}) as repo:
+            for stage in repo.index.stages:
+                cmd = stage.cmd if isinstance(stage.cmd, str) else " && ".join(stage.cmd)
+                deps = tuple(str(d.def_path) for d in stage.deps)
+                module, source = command_module(cmd, commands)
+                files = tuple(sorted(command_files(module, code_root, source))) if module else ()
+                missing = tuple(f for f in files if not covered(f, deps))
+                out.append(StageCode(stage.name, cmd, files, deps, missing))
     return out
 
 

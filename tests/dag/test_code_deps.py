@@ -69,6 +69,16 @@ def test_a_removed_dep_is_named_with_its_stage(tmp_path):
     assert all(not s.missing for n, s in stages.items() if not n.startswith("resample@"))
 
 
+def test_a_lock_being_written_does_not_break_the_check(tmp_path):
+    """`dvc repro` rewrites dvc.lock after every stage; the check reads dvc.yaml alone, so an
+    empty or half-written lock beside it (a build running meanwhile) changes nothing."""
+    copy = _copy_project_dvc(tmp_path)
+    (copy / "dvc.lock").write_text("")
+    names = {s.name for s in check_stages(copy, ROOT)}
+    (copy / "dvc.lock").write_text("schema: '2.0'\nstages:\n  ingest@grab:\n    cmd: [")
+    assert {s.name for s in check_stages(copy, ROOT)} == names and "ingest@grab" in names
+
+
 def _package(tmp_path: Path, files: dict[str, str]) -> Path:
     for rel, text in files.items():
         path = tmp_path / rel
