@@ -5,7 +5,9 @@ origin, so the comparison first fits a turn about the vertical plus a shift (Pro
 restricted to yaw); everything else (up axis, tilt, scale, conventions) must already agree.
 Frames compared are those where native and truth times coincide: the native files' frames
 (``SYNTHETIC.json`` lists the clip frames each writer kept), not those resampling filled in
-across BEHAVE's dropped frames or between CHAIRS' 10 fps rows.
+across BEHAVE's dropped frames or between CHAIRS' 10 fps rows; of those, every
+``FRAME_STRIDE``-th (a convention, offset or time-base error moves every frame; the full
+body meshes of every frame were most of this module's 175 s in CI).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pipeline.body.models import body_layer
 from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
 
+FRAME_STRIDE = 3
 SOURCES = ["grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd"]
 
 
@@ -109,6 +112,7 @@ def test_aligned_fixture_matches_clean_truth(clean_build, source):
             continue
         t_row = truth.row(base)
         offset, sel = truth_window(row, t_row, origin[base], written_by_id[base])
+        sel = sel[::FRAME_STRIDE]
         if sel.size == 0:
             continue
         a = {k: v[sel] for k, v in aligned.frames(clip_id).items()}
