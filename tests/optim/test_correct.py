@@ -36,6 +36,12 @@ def test_correction_figures_on_injected_artifacts(request, scene_name):
     print(f"\n{scene_name}: figure before -> after (clean truth); truth error markers / object (mm)")
     for name, artifact in ARTIFACTS.items():
         clip = with_artifacts(scene, **artifact)
+        if all(np.array_equal(clip.frames[k], scene.frames[k]) for k in scene.frames):
+            # the box's clean hands are flat already: this is the clean clip, whose correction
+            # (the same params) test_clean_clips_come_out_within_5_mm checks
+            assert (name, scene_name) == ("flat hands", "box")
+            print(f"  {name:11s} leaves the {scene_name} as it is: see the clean clip's test")
+            continue
         out, r = correct_clip(clip.frames, scene.betas, scene.layer, scene.assets, OPTIMISER_ONLY)
         m0, o0 = _truth_error(clip.frames, scene)
         m1, o1 = _truth_error(out, scene)
@@ -59,8 +65,8 @@ def test_correction_figures_on_injected_artifacts(request, scene_name):
             assert r["after_contact_ratio"] > r["before_contact_ratio"]
         if name == "jitter":
             assert r["after_jitter_joints"] < 0.25 * r["before_jitter_joints"] and m1 < 0.7 * m0
-        if name == "flat hands":  # a body-only artifact (the box's clean hands are flat already)
-            assert m1 < m0 if scene_name == "ball" else m1 < 0.005
+        if name == "flat hands":  # a body-only artifact
+            assert m1 < m0
         elif "offset" in artifact:
             # The object is kept (issue 12: contact closes gaps by moving the body, never drags
             # the object), so a displaced object stays where it was captured and the body
