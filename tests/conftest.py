@@ -159,6 +159,17 @@ def real_dir() -> Path:
     return SHARED_REAL
 
 
+@pytest.fixture
+def one_torch_thread():
+    """One torch thread for the test (a 2-core machine shared with other jobs)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="session")
 def body_models_root(tmp_path_factory) -> Path:
     """The toolkit's SYNTHETIC SMPL-H / SMPL-X models, written once per test session."""

@@ -1,14 +1,10 @@
-"""One torch thread for the benchmark tests (a 2-core machine shared with other jobs)."""
+"""One torch thread for every benchmark test (a 2-core machine shared with other jobs)."""
 
 from __future__ import annotations
 
 import pytest
-import torch
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+def _one_thread(one_torch_thread):
     yield
-    torch.set_num_threads(before)

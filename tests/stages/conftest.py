@@ -73,14 +73,3 @@ def clean_build(tmp_path_factory) -> Path:
         res = interact(*step, "-p", str(params), cwd=REPO)
         assert res.returncode == 0, f"{step}: {res.stderr[-3000:]}"
     return folder
-
-
-@pytest.fixture
-def one_torch_thread():
-    """One torch thread for the test (a 2-core machine shared with other jobs)."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
