@@ -428,3 +428,75 @@ stages:
       - executor.progress
     outs:
       - data/card
+
+  # --- benchmarks: read data/release only ------------------------------------------------
+  evaluator:                     # the contrastive text <-> interaction feature extractor of the text metrics
+    cmd: interact evaluator
+    deps:
+      - ${data_dir}/release/${evaluator.release}
+      - pipeline/__init__.py
+      - pipeline/bench
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/quality/__init__.py
+      - pipeline/quality/distances.py
+      - pipeline/quality/metrics.py
+      - pipeline/release
+      - pipeline/store
+      - pipeline/text
+      - schemas
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
+      - stages/evaluator.py
+    params:
+      - seed
+      - data_dir
+      - evaluator
+    outs:
+      - ${evaluator.out}
+    metrics:
+      - ${evaluator.log_dir}/metrics.json:
+          cache: false
+    plots:
+      - ${evaluator.log_dir}/plots/metrics:
+          x: step
+          cache: false
+
+  ground-truth:                  # the "Ground Truth" row of the param task: its test split scored against itself
+    cmd: interact evaluate --ground-truth --checkpoint ${evaluate.checkpoint} --out metrics/ground_truth/${task}.json
+    deps:
+      - ${data_dir}/release/${evaluate.release}
+      - ${evaluate.checkpoint}   # the evaluator stage's (text metrics of t2i / a2i)
+      - pipeline/__init__.py
+      - pipeline/bench
+      - pipeline/body/__init__.py
+      - pipeline/body/marker_sets
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/quality/__init__.py
+      - pipeline/quality/distances.py
+      - pipeline/quality/metrics.py
+      - pipeline/release
+      - pipeline/store
+      - pipeline/text
+      - schemas
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
+      - stages/evaluate.py
+    params:
+      - task
+      - data_dir
+      - evaluate
+    metrics:
+      - metrics/ground_truth/${task}.json:
+          cache: false

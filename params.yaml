@@ -191,3 +191,17 @@ release:                           # data/release/InterAct (captured) and InterA
   normalise: [markers, joints, "features/*", object/rotation, object/translation]  # train mean/std per task
   std_floor: 1.0e-5                # std floor (constant features)
   quality_dir: metrics/quality     # <source>.json quality figures, noted when absent
+
+# --- benchmarks (read data/release only) -------------------------------------------------
+evaluator:                         # the text <-> interaction feature extractor behind the text metrics
+  release: InterAct                # trained on its t2i train split, scored (R@1/2/3) on its test split
+  preset: tiny                     # tiny: 0.21 M parameters, CPU (CI); paper: TMR's encoder (5.1 M, ~40x tiny per epoch: a GPU)
+  epochs: 10
+  batch_size: 32                   # the other items of a batch are each item's negatives
+  threads: 1                       # torch CPU threads (0: torch's default); fixed, so a rerun gives the same weights
+  out: data/evaluator              # checkpoint.pt, scores.json
+  log_dir: metrics/evaluator       # DVCLive: metrics.json (test R@k), plots/metrics/train/loss.tsv
+
+evaluate:                          # scoring the test split of the param task (ground-truth stage: the "Ground Truth" row)
+  release: InterAct
+  checkpoint: data/evaluator/checkpoint.pt   # the evaluator stage's, for the text metrics (t2i, a2i)

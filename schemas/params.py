@@ -15,6 +15,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator, model_v
 
 from schemas.agree import SettingsConflict, at_most
 from schemas.annotate import AnnotateParams
+from schemas.bench import EvaluateParams, EvaluatorParams
 from schemas.optim import AugmentParams, CorrectParams, FilterParams, HandLimitsParams
 from schemas.section import _Section
 from schemas.split import SplitParams
@@ -176,6 +177,8 @@ class Params(_Section):
     annotate: AnnotateParams = AnnotateParams()
     split: SplitParams = SplitParams()
     release: ReleaseParams = ReleaseParams()
+    evaluator: EvaluatorParams = EvaluatorParams()
+    evaluate: EvaluateParams = EvaluateParams()
 
     @field_validator("sources")
     @classmethod

@@ -3,7 +3,8 @@ the test split of a task of a release, or with --ground-truth the test split its
 "Ground Truth" row), and write the figures as JSON (pipeline/bench/scoring/score.py).
 
 Text metrics (t2i, a2i) need --checkpoint, an `interact evaluator` checkpoint; without it
-they are listed as not computed. Not a DVC stage yet, so it takes its paths as options.
+they are listed as not computed. The DVC stage ``ground-truth`` runs it with --ground-truth
+on the param ``task`` and the evaluator stage's checkpoint (the evaluate.checkpoint param).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 import typer
 
 from schemas.split import TASKS
-from stages.common import console, fail
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit
 
 
 def sentence_embedder():
@@ -25,21 +26,27 @@ def sentence_embedder():
 
 
 def evaluate(
-    task: str = typer.Option(..., "--task", help=f"The task: one of {', '.join(TASKS)}."),
-    release: Path = typer.Option(..., "--release", help="A release folder (data/release/<InterAct|InterAct-X>)."),
+    task: str | None = typer.Option(None, "--task", help=f"The task: one of {', '.join(TASKS)} (default: the "
+                                    "task param)."),
+    release: Path | None = typer.Option(None, "--release", help="A release folder (default: "
+                                        "data/release/<evaluate.release>)."),
     predictions: Path | None = typer.Option(None, "--predictions", help="The model's predictions file (.npz, "
                                             "format in pipeline/bench/scoring/predictions.py)."),
     ground_truth: bool = typer.Option(False, "--ground-truth", help="Score the test split's own ground truth "
                                       "instead of a predictions file."),
     checkpoint: Path | None = typer.Option(None, "--checkpoint", help="Evaluator checkpoint.pt for the text "
-                                           "metrics of t2i / a2i."),
+                                           "metrics of t2i / a2i (the ground-truth stage passes evaluate.checkpoint)."),
     out: Path | None = typer.Option(None, "--out", help="Metrics file to write (default metrics/<task>.json)."),
+    params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Score predictions (or the ground truth) on a task's test split; write metrics JSON."""
     # here: torch loads only when the command runs
     from pipeline.bench.scoring import score
     from pipeline.bench.scoring.predictions import read_predictions
 
+    p = params_or_exit(params_path)
+    task = task or p.task
+    release = release or p.data_dir / "release" / p.evaluate.release
     if task not in TASKS:
         fail(f"--task {task!r}: expected one of {list(TASKS)}")
     if ground_truth == (predictions is not None):

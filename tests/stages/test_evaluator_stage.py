@@ -29,8 +29,8 @@ def release(tmp_path_factory):
 
 
 def run(release, out, *extra):
-    return interact("evaluator", "--release", str(release), "--out", str(out), "--epochs", "2",
-                    "--batch-size", "4", *extra, cwd=REPO)
+    return interact("evaluator", "--release", str(release), "--out", str(out), "--log-dir", str(out) + "-live",
+                    "--epochs", "2", "--batch-size", "4", *extra, cwd=REPO)
 
 
 def test_it_writes_a_checkpoint_and_scores_and_the_seed_fixes_both(release, tmp_path):
@@ -43,6 +43,13 @@ def test_it_writes_a_checkpoint_and_scores_and_the_seed_fixes_both(release, tmp_
     assert scores["epochs"] == 2 and scores["seed"] == 3
     assert "evaluator: R@1" in first.stderr and str(tmp_path / "a") in first.stderr
     assert json.loads((tmp_path / "b" / "scores.json").read_text()) == scores
+    # the DVCLive log: the test scores as metrics, the loss of each epoch as a plot
+    live = json.loads((tmp_path / "a-live" / "metrics.json").read_text())
+    assert live["test"] == {k: scores[k] for k in ("R@1", "R@2", "R@3", "chance")}
+    assert live["train"]["loss"] == pytest.approx(scores["final_loss"])
+    loss = (tmp_path / "a-live" / "plots" / "metrics" / "train" / "loss.tsv").read_text().splitlines()
+    assert loss[0].split("\t")[-2:] == ["step", "loss"] and len(loss) == 1 + 2
+    assert "evaluator: epoch 2/2: loss" in first.stderr
     a, b = (torch.load(tmp_path / d / "checkpoint.pt", weights_only=True)["state_dict"] for d in "ab")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     model, _ = load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": 77})
@@ -57,6 +64,11 @@ def test_an_empty_test_split_exits_1_naming_it(tmp_path):
     assert res.returncode == 1
     assert "split 'test'" in res.stderr and "the split is empty" in res.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_preset_outside_the_params_exits_1(release, tmp_path):
+    res = run(release, tmp_path / "out", "--preset", "huge")
+    assert res.returncode == 1 and "--preset 'huge': expected tiny or paper" in res.stderr
 
 
 def test_a_missing_release_exits_1(tmp_path):

@@ -38,6 +38,7 @@ TINY = EvaluatorConfig()
 # sizes, not timed).
 PAPER = EvaluatorConfig(d_model=256, n_layers=6, n_heads=4, ff_dim=1024, embed_dim=256, text_hidden=512,
                         dropout=0.1)
+PRESETS = {"tiny": TINY, "paper": PAPER}  # the evaluator.preset param
 
 
 class TextEncoder(nn.Module):

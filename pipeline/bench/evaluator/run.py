@@ -4,13 +4,15 @@ its checkpoint file.
 A checkpoint is ``torch.save`` of a dict: ``format`` (CHECKPOINT_FORMAT), ``state_dict``,
 ``config`` (`Evaluator.describe`: the EvaluatorConfig fields and ``feature_dim``, the input
 width) and ``inputs`` (what the input frames were made of: ``representation``, group ->
-release arrays, and ``marker_set``, the number of markers in the human group).
+release arrays; ``marker_set``, the number of markers in the human group; ``normalisation``,
+the t2i train split's mean and std per input group, which scoring applies to every clip it
+embeds, so that a checkpoint scores any release on the statistics it was trained with).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Protocol
@@ -19,12 +21,13 @@ import numpy as np
 import torch
 
 from pipeline.bench.data.datasets import T2IDataset
+from pipeline.bench.data.representation import Normalisation
 from pipeline.bench.evaluator.features import GROUPS, training_item
 from pipeline.bench.evaluator.model import Evaluator, EvaluatorConfig
 from pipeline.bench.evaluator.train import Item, embed, retrieval_scores, train_evaluator
 from pipeline.bench.metrics.retrieval import R_PRECISION_BATCH
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: inputs carry the train split's normalisation
 
 
 class TextEmbedder(Protocol):
@@ -43,27 +46,40 @@ def release_items(release_dir: str | os.PathLike, split: str, embedder: TextEmbe
     samples = [dataset[i] for i in range(len(dataset))]
     sentences = np.asarray(embedder.encode([s["text"] for s in samples]), dtype=np.float32)
     items = [training_item(s, e) for s, e in zip(samples, sentences, strict=True)]
+    norm = dataset.normalisation
     inputs = {"representation": {g: list(dataset.representation[g]) for g in GROUPS},
-              "marker_set": int(samples[0]["human"].shape[1] // 3)}
+              "marker_set": int(samples[0]["human"].shape[1] // 3),
+              "normalisation": {"task": norm.task, "n_samples": norm.n_samples, "n_frames": norm.n_frames,
+                                "mean": {g: norm.mean[g].tolist() for g in GROUPS},
+                                "std": {g: norm.std[g].tolist() for g in GROUPS}}}
     return items, inputs
 
 
+def checkpoint_normalisation(inputs: Mapping[str, Any]) -> Normalisation:
+    """The input statistics a checkpoint's evaluator was trained with (its ``inputs``)."""
+    n = inputs["normalisation"]
+    return Normalisation(n["task"], {g: np.asarray(v, dtype=np.float64) for g, v in n["mean"].items()},
+                         {g: np.asarray(v, dtype=np.float64) for g, v in n["std"].items()},
+                         int(n["n_samples"]), int(n["n_frames"]))
+
+
 def fit_evaluator(release_dir: str | os.PathLike, config: EvaluatorConfig, seed: int, epochs: int,
-                  batch_size: int, embedder: TextEmbedder) -> tuple[dict[str, torch.Tensor], dict[str, Any],
-                                                                     list[float]]:
+                  batch_size: int, embedder: TextEmbedder, log: Callable[[int, float], None] | None = None
+                  ) -> tuple[dict[str, torch.Tensor], dict[str, Any], list[float]]:
     """(state_dict, scores, per-epoch training loss) of an evaluator trained on the t2i train
     split of ``release_dir`` and scored on its test split.
 
     scores: R@1/2/3 text -> interaction in batches of min(R_PRECISION_BATCH, n_test),
     ``batch`` (that size), ``chance`` (1/batch), ``n_train``, ``n_test``, ``inputs`` and
-    ``config`` (for `save_checkpoint`).
+    ``config`` (for `save_checkpoint`). ``log(epoch, loss)`` after each epoch.
     """
     train, inputs = release_items(release_dir, "train", embedder, seed)
     test, _ = release_items(release_dir, "test", embedder, seed)
     if len(test) < 3:
         raise ValueError(f"{release_dir} (task 't2i', split 'test'): {len(test)} usable clips; "
                          "R@3 needs at least 3")
-    state, history = train_evaluator(train, config, seed=seed, epochs=epochs, batch_size=batch_size)
+    state, history = train_evaluator(train, config, seed=seed, epochs=epochs, batch_size=batch_size,
+                                     log=log)
     model = Evaluator(train[0][1].shape[1], config)
     model.load_state_dict(state)
     batch = min(R_PRECISION_BATCH, len(test))

@@ -193,23 +193,29 @@ def text_metrics(task: str, release_dir: str | os.PathLike, predictions: Predict
                if checkpoint is None else "needs the sentence model the evaluator was trained on (embedder)")
         return {}, {**{n: why for n in names}, **not_computed}
     from pipeline.bench.evaluator.features import GROUPS, interaction_frames
-    from pipeline.bench.evaluator.run import load_checkpoint
+    from pipeline.bench.evaluator.run import checkpoint_normalisation, load_checkpoint
     from pipeline.bench.evaluator.train import embed
 
-    dataset = scored_dataset(task, release_dir, normalisation="train")  # the evaluator's input statistics
-    model, _ = load_checkpoint(Path(checkpoint), {"representation": {g: list(dataset.representation[g])
-                                                                      for g in GROUPS}, "marker_set": N_MARKERS})
+    # real and generated clips alike in the statistics the evaluator was trained with (its
+    # checkpoint's), not this release's: a checkpoint scores every release the same way
+    dataset = scored_dataset(task, release_dir, normalisation=None)
+    model, inputs = load_checkpoint(Path(checkpoint), {"representation": {g: list(dataset.representation[g])
+                                                                          for g in GROUPS}, "marker_set": N_MARKERS})
+    norm = checkpoint_normalisation(inputs)
+
+    def frames(groups, sample, mask):
+        return interaction_frames({**{g: norm.normalise(g, groups[g]) * mask[:, None] for g in GROUPS},
+                                   "bps": sample["bps"]})
+
     index = sample_index(predictions)
     texts, generated, real = [], [], []
     for i, (c, start, _) in enumerate(dataset.samples):
         sample = dataset[i]
         p = index[(dataset.clips[c]["seq_id"], start)]
         mask = sample["mask"]
-        normalised = {g: dataset.normalisation.normalise(g, predictions.groups[g][p]) * mask[:, None]
-                      for g in GROUPS}
         texts.append(predictions.text[p] if predictions.text is not None else sample["text"])
-        generated.append((interaction_frames({**normalised, "bps": sample["bps"]}), mask))
-        real.append((interaction_frames(sample), mask))
+        generated.append((frames({g: predictions.groups[g][p] for g in GROUPS}, sample, mask), mask))
+        real.append((frames(sample, sample, mask), mask))
     sentences = np.asarray(embedder.encode(texts), dtype=np.float32)
     text_features, generated_features = embed(model, [(s, f, m) for s, (f, m) in zip(sentences, generated,
                                                                                       strict=True)])

@@ -12,9 +12,13 @@ import numpy as np
 import pytest
 import torch
 
+from pipeline.bench.data.datasets import T2IDataset
+from pipeline.bench.evaluator.features import GROUPS
 from pipeline.bench.evaluator.model import SENTENCE_DIM, TINY
 from pipeline.bench.evaluator.run import (
+    CHECKPOINT_FORMAT,
     CheckpointError,
+    checkpoint_normalisation,
     fit_evaluator,
     load_checkpoint,
     save_checkpoint,
@@ -66,6 +70,18 @@ def test_a_checkpoint_round_trips(release, fitted, tmp_path):
     assert all(torch.equal(v, state[k]) for k, v in model.state_dict().items())
 
 
+def test_the_checkpoint_carries_the_train_splits_normalisation(release, fitted, tmp_path):
+    state, scores, _ = fitted
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, state, scores["config"], scores["inputs"])
+    norm = checkpoint_normalisation(load_checkpoint(path, {})[1])
+    train = T2IDataset(release, "train").normalisation
+    assert norm.task == "t2i" and (norm.n_samples, norm.n_frames) == (train.n_samples, train.n_frames) == (N_TRAIN, norm.n_frames)
+    for g in GROUPS:
+        assert np.array_equal(norm.mean[g], train.mean[g]) and np.array_equal(norm.std[g], train.std[g])
+    assert set(norm.mean) == set(GROUPS) and all(norm.std[g].min() > 0 for g in GROUPS)
+
+
 @pytest.mark.parametrize("field, value", [
     ("representation", {"human": ["joints"], "object": ["features/object_rot6d", "features/object_translation"]}),
     ("marker_set", 67),
@@ -84,7 +100,7 @@ def test_a_missing_or_foreign_checkpoint_is_refused(tmp_path):
     with pytest.raises(CheckpointError, match=rf"{tmp_path / 'none.pt'}: no checkpoint here"):
         load_checkpoint(tmp_path / "none.pt", {})
     torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
-    with pytest.raises(CheckpointError, match=rf"{tmp_path / 'other.pt'}: checkpoint format None; expected 1"):
+    with pytest.raises(CheckpointError, match=rf"{tmp_path / 'other.pt'}: checkpoint format None; expected {CHECKPOINT_FORMAT}"):
         load_checkpoint(tmp_path / "other.pt", {})
 
 

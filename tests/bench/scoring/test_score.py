@@ -148,6 +148,22 @@ def test_text_metrics_with_a_checkpoint(release, truth, checkpoint):
     assert score_predictions("t2i", release, off, checkpoint, encoder)["metrics"]["FID"] > 1e-3
 
 
+def test_text_metrics_read_the_checkpoints_normalisation_not_the_releases(release, truth, checkpoint, tmp_path):
+    """The checkpoint's train statistics normalise what it embeds: changed in the checkpoint,
+    the figures change; the release's own statistics are not refitted in their place."""
+    encoder = BagOfWordsEncoder(SENTENCE_DIM)
+    saved = torch.load(checkpoint, weights_only=True)
+    norm = saved["inputs"]["normalisation"]
+    norm["std"]["human"] = [2 * x for x in norm["std"]["human"]]
+    other = tmp_path / "other-statistics.pt"
+    torch.save(saved, other)
+    first = score_predictions("t2i", release, truth["t2i"], checkpoint, encoder)["metrics"]
+    again = score_predictions("t2i", release, truth["t2i"], checkpoint, encoder)["metrics"]
+    moved = score_predictions("t2i", release, truth["t2i"], other, encoder)["metrics"]
+    assert again == first
+    assert moved["MM_Dist"] != pytest.approx(first["MM_Dist"], rel=1e-4)
+
+
 def test_penetration_and_contact_ratio_where_the_objects_carry_an_sdf(tmp_path, monkeypatch):
     """SYNTHETIC objects whose SDF grid reads -0.01 m everywhere in a 40 m box (every marker
     is inside it): every marker penetrates by 0.01 m and is within the 0.02 m contact band."""
