@@ -387,6 +387,7 @@ stages:
       - stages/release.py
     params:
       - release
+      - markers.sets
       - sources
       - synthetic
       - on_error

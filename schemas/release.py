@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from schemas.shards import SequenceRow, StageManifest
 
 # Bump the major part on any change a reader of an earlier release manifest cannot read.
-RELEASE_SCHEMA_VERSION = "1.0"
+RELEASE_SCHEMA_VERSION = "2.0"  # 2.0: marker_sets
 RELEASE_NAMES = ("InterAct", "InterAct-X")
 Split = Literal["train", "val", "test"]
 
@@ -116,6 +116,9 @@ class ReleaseManifest(StageManifest):
     quality: dict[str, dict[str, Any] | None] = Field(
         description="per source: metrics/quality/<source>.json (raw/corrected/augmented), null when absent")
     normalisation: dict[str, NormalisationInfo]
+    marker_sets: dict[str, str] = Field(
+        description="body family -> the marker set its clips' markers are (markers.sets): a model trained on "
+                    "one release's markers scores another's only where these agree")
     std_floor: float = Field(gt=0, description="std below this is stored as this (constant features)")
     params_hash: str = Field(description="sha256 of the params the release stage reads")
     dropped_columns: dict[str, str] = Field(description="upstream index columns not released -> why")

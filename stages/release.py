@@ -55,7 +55,8 @@ def release(
     out = out_dir or stage_dir(params, "release")
     quality, notes = load_quality(r.quality_dir, list(params.sources))
     config = ReleaseConfig(version=r.version, normalise=tuple(r.normalise), std_floor=r.std_floor,
-                           synthetic=params.synthetic, params_hash=_params_hash(params), quality=quality,
+                           synthetic=params.synthetic, params_hash=_params_hash(params),
+                           marker_sets=dict(params.markers.sets), quality=quality,
                            notes=tuple(notes), on_error=params.on_error, progress=params.executor.progress)
     try:
         manifests = build_releases({s: src / s for s in params.sources}, out, config, force=force)

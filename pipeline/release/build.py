@@ -57,6 +57,7 @@ class ReleaseConfig:
     std_floor: float
     synthetic: bool
     params_hash: str
+    marker_sets: dict[str, str]  # body family -> marker set of the markers (markers.sets)
     quality: dict[str, dict | None] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     on_error: str = "skip"
@@ -288,5 +289,6 @@ def _manifest(rel: _Release, folder: Path, sources: list[SourceInput], object_ke
         subject_keys="the index column `subject` and statics.zarr v_template/<subject>: "
         + RULE.format(column="subject"),
         quality={s.name: config.quality.get(s.name) for s in sources}, normalisation=normalisation,
-        std_floor=config.std_floor, params_hash=config.params_hash, dropped_columns=dropped, notes=rel_notes,
+        std_floor=config.std_floor, marker_sets=dict(config.marker_sets), params_hash=config.params_hash,
+        dropped_columns=dropped, notes=rel_notes,
     )

@@ -26,7 +26,8 @@ TEST = {"t2i": "test", "a2i": "test", "h2o": "test", "p2f": "test"}
 def _config(tmp: Path, **over) -> ReleaseConfig:
     quality, notes = load_quality(tmp / "quality", ["grab", "imhd", "omomo"])
     return ReleaseConfig(**{"version": "1.0", "normalise": NORMALISE, "std_floor": 1e-5, "synthetic": True,
-                            "params_hash": "0" * 64, "quality": quality, "notes": tuple(notes),
+                            "params_hash": "0" * 64, "quality": quality,
+                            "marker_sets": {"smplh": "smplh", "smplx": "smplx"}, "notes": tuple(notes),
                             "progress": False, **over})
 
 

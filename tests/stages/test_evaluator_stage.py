@@ -12,7 +12,7 @@ import torch
 import stages.evaluator
 from pipeline.bench.evaluator.model import SENTENCE_DIM
 from pipeline.bench.evaluator.run import CheckpointError, load_checkpoint
-from tests.bench.data.factories import build_release
+from tests.bench.data.factories import MARKER_SETS, build_release
 from tests.bench.evaluator.clips import CLIPS, N_TEST, N_TRAIN, NO_TEST
 from tests.stages.conftest import REPO, interact
 from tests.text.fakes import BagOfWordsEncoder
@@ -52,10 +52,11 @@ def test_it_writes_a_checkpoint_and_scores_and_the_seed_fixes_both(release, tmp_
     assert "evaluator: epoch 2/2: loss" in first.stderr
     a, b = (torch.load(tmp_path / d / "checkpoint.pt", weights_only=True)["state_dict"] for d in "ab")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    model, _ = load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": 77})
+    model, _ = load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": MARKER_SETS, "n_markers": 77})
     assert all(torch.equal(v, a[k]) for k, v in model.state_dict().items())
-    with pytest.raises(CheckpointError, match=r"checkpoint.pt: marker_set is 77; expected 67"):
-        load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": 67})
+    real = {"smplh": "smplh", "smplx": "smplx"}
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: marker_set is .*synthetic_smplx.*; expected .*'smplx'"):
+        load_checkpoint(tmp_path / "a" / "checkpoint.pt", {"marker_set": real})
 
 
 def test_an_empty_test_split_exits_1_naming_it(tmp_path):

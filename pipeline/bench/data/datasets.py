@@ -69,6 +69,7 @@ class TaskDataset(torch.utils.data.Dataset):
             raise ValueError(f"{self.release} (task {self.task!r}, split {split!r}): the representation names "
                              f"arrays {unknown} the release lacks; it has {list(view.arrays)}")
         self.actions = view.actions
+        self.marker_sets = view.marker_sets
         self.bps = view.bps
         self.clips: list[dict[str, Any]] = []
         self.skipped: dict[str, str] = {}

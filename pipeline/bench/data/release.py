@@ -37,6 +37,7 @@ class ReleaseView:
     actions: tuple[str, ...]  # the release's action labels, sorted
     std_floor: float
     arrays: tuple[str, ...]  # the release's frame arrays
+    marker_sets: dict[str, str]  # body family -> the marker set of its markers (the manifest's)
 
 
 def open_release(folder: str | Path, task: str, split: str) -> ReleaseView:
@@ -77,7 +78,8 @@ def open_release(folder: str | Path, task: str, split: str) -> ReleaseView:
     R, t = (np.asarray(statics[n][...], dtype=np.float64) for n in CANONICAL)
     rows = [{k: rows_all[i][k] for k in COLUMNS} for i in keep]
     return ReleaseView(folder, rows, [(R[i], t[i]) for i in keep], _bps(folder, {r["object"] for r in rows}, where),
-                       tuple(sorted(manifest.actions)), float(manifest.std_floor), tuple(reader.array_names))
+                       tuple(sorted(manifest.actions)), float(manifest.std_floor), tuple(reader.array_names),
+                       dict(manifest.marker_sets))
 
 
 def _bps(folder: Path, objects: set[str], where: str) -> dict[str, np.ndarray]:

@@ -4,7 +4,8 @@ its checkpoint file.
 A checkpoint is ``torch.save`` of a dict: ``format`` (CHECKPOINT_FORMAT), ``state_dict``,
 ``config`` (`Evaluator.describe`: the EvaluatorConfig fields and ``feature_dim``, the input
 width) and ``inputs`` (what the input frames were made of: ``representation``, group ->
-release arrays; ``marker_set``, the number of markers in the human group; ``normalisation``,
+release arrays; ``marker_set``, the release's marker sets (body family -> name, its manifest's
+``marker_sets``); ``n_markers``, the number of markers in the human group; ``normalisation``,
 the t2i train split's mean and std per input group, which scoring applies to every clip it
 embeds, so that a checkpoint scores any release on the statistics it was trained with).
 """
@@ -27,7 +28,7 @@ from pipeline.bench.evaluator.model import Evaluator, EvaluatorConfig
 from pipeline.bench.evaluator.train import Item, embed, retrieval_scores, train_evaluator
 from pipeline.bench.metrics.retrieval import R_PRECISION_BATCH
 
-CHECKPOINT_FORMAT = 2  # 2: inputs carry the train split's normalisation
+CHECKPOINT_FORMAT = 2  # 2: inputs carry the train split's normalisation and the marker sets' names
 
 
 class TextEmbedder(Protocol):
@@ -48,7 +49,7 @@ def release_items(release_dir: str | os.PathLike, split: str, embedder: TextEmbe
     items = [training_item(s, e) for s, e in zip(samples, sentences, strict=True)]
     norm = dataset.normalisation
     inputs = {"representation": {g: list(dataset.representation[g]) for g in GROUPS},
-              "marker_set": int(samples[0]["human"].shape[1] // 3),
+              "marker_set": dict(dataset.marker_sets), "n_markers": int(samples[0]["human"].shape[1] // 3),
               "normalisation": {"task": norm.task, "n_samples": norm.n_samples, "n_frames": norm.n_frames,
                                 "mean": {g: norm.mean[g].tolist() for g in GROUPS},
                                 "std": {g: norm.std[g].tolist() for g in GROUPS}}}
@@ -97,7 +98,7 @@ def save_checkpoint(path: str | os.PathLike, state_dict: Mapping[str, torch.Tens
 
 def load_checkpoint(path: str | os.PathLike, expected: Mapping[str, Any]) -> tuple[Evaluator, dict[str, Any]]:
     """(the Evaluator of a checkpoint, its ``inputs``), checked against ``expected``: any of
-    ``representation``, ``marker_set``, ``feature_dim`` (the input width) and ``config`` (an
+    ``representation``, ``marker_set`` (names), ``n_markers``, ``feature_dim`` (the input width) and ``config`` (an
     EvaluatorConfig). Raises CheckpointError naming the file and the field that differs."""
     path = Path(path)
     if not path.is_file():
@@ -111,7 +112,7 @@ def load_checkpoint(path: str | os.PathLike, expected: Mapping[str, Any]) -> tup
         raise CheckpointError(f"{path}: checkpoint format {found!r}; expected {CHECKPOINT_FORMAT}")
     config, inputs = saved["config"], saved["inputs"]
     found = {"representation": inputs.get("representation"), "marker_set": inputs.get("marker_set"),
-             "feature_dim": config.get("feature_dim"),
+             "n_markers": inputs.get("n_markers"), "feature_dim": config.get("feature_dim"),
              "config": {k: v for k, v in config.items() if k != "feature_dim"}}
     wanted = {k: (asdict(v) if k == "config" and isinstance(v, EvaluatorConfig) else v) for k, v in expected.items()}
     for field, value in wanted.items():

@@ -200,7 +200,8 @@ def text_metrics(task: str, release_dir: str | os.PathLike, predictions: Predict
     # checkpoint's), not this release's: a checkpoint scores every release the same way
     dataset = scored_dataset(task, release_dir, normalisation=None)
     model, inputs = load_checkpoint(Path(checkpoint), {"representation": {g: list(dataset.representation[g])
-                                                                          for g in GROUPS}, "marker_set": N_MARKERS})
+                                                                          for g in GROUPS}, "marker_set": dataset.marker_sets,
+                                                 "n_markers": N_MARKERS})
     norm = checkpoint_normalisation(inputs)
 
     def frames(groups, sample, mask):

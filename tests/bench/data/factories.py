@@ -25,6 +25,7 @@ BOX = np.array([[x, y, z] for x in (-0.2, 0.2) for y in (-0.15, 0.15) for z in (
 BOX_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]], dtype=np.int64)
 BPS_POINTS = 64
+MARKER_SETS = {"smplh": "synthetic_smplh", "smplx": "synthetic_smplx"}  # named in the release's manifest
 
 
 class RigidSkinner:
@@ -86,7 +87,7 @@ def build_release(root: Path, clips: dict[str, list[Clip]], seed: int = 0) -> Pa
                                      motion=lambda c, r, p=points: clip_motion(c, r, p),
                                      assets=lambda name, r, a=assets: a[name])
     config = ReleaseConfig(version="1.0", normalise=("markers", "features/*"), std_floor=1e-5, synthetic=True,
-                           params_hash="0" * 64, progress=False)
+                           params_hash="0" * 64, marker_sets=MARKER_SETS, progress=False)
     build_releases(inputs, root / "release", config)
     return root / "release"
 

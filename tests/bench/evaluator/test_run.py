@@ -23,7 +23,7 @@ from pipeline.bench.evaluator.run import (
     load_checkpoint,
     save_checkpoint,
 )
-from tests.bench.data.factories import build_release
+from tests.bench.data.factories import MARKER_SETS, build_release
 from tests.bench.evaluator.clips import CLIPS, N_TEST, N_TRAIN, NO_TEST, NO_TRAIN
 from tests.text.fakes import BagOfWordsEncoder
 
@@ -63,7 +63,7 @@ def test_a_checkpoint_round_trips(release, fitted, tmp_path):
     state, scores, _ = fitted
     path = tmp_path / "checkpoint.pt"
     save_checkpoint(path, state, scores["config"], scores["inputs"])
-    expected = {"representation": scores["inputs"]["representation"], "marker_set": 77,
+    expected = {"representation": scores["inputs"]["representation"], "marker_set": MARKER_SETS, "n_markers": 77,
                 "feature_dim": scores["config"]["feature_dim"], "config": TINY}
     model, inputs = load_checkpoint(path, expected)
     assert inputs == scores["inputs"]
@@ -84,7 +84,8 @@ def test_the_checkpoint_carries_the_train_splits_normalisation(release, fitted, 
 
 @pytest.mark.parametrize("field, value", [
     ("representation", {"human": ["joints"], "object": ["features/object_rot6d", "features/object_translation"]}),
-    ("marker_set", 67),
+    ("marker_set", {"smplh": "smplh", "smplx": "smplx"}),  # the real sets: another marker layout
+    ("n_markers", 67),
     ("feature_dim", 12),
     ("config", dataclasses.replace(TINY, d_model=32)),
 ])
