@@ -195,7 +195,8 @@ release:                           # data/release/InterAct (captured) and InterA
 # --- benchmarks (read data/release only) -------------------------------------------------
 evaluator:                         # the text <-> interaction feature extractor behind the text metrics
   release: InterAct                # trained on its t2i train split, scored (R@1/2/3) on its test split
-  preset: tiny                     # tiny: 0.21 M parameters, CPU (CI); paper: TMR's encoder (5.1 M, ~40x tiny per epoch: a GPU)
+  preset: tiny                     # tiny: 0.21 M parameters, CPU (CI); paper: TMR's encoder (5.1 M, 19x tiny per epoch, ~1 h per
+                                   # epoch of the full InterAct on one CPU thread: a GPU job)
   epochs: 10
   batch_size: 32                   # the other items of a batch are each item's negatives
   threads: 1                       # torch CPU threads (0: torch's default); fixed, so a rerun gives the same weights

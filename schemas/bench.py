@@ -17,9 +17,11 @@ class EvaluatorParams(_Section):
     """Which release (data/release/<name>) it is trained on (t2i train split) and scored on
     (t2i test split)."""
     preset: Literal["tiny", "paper"] = "tiny"
-    """Model size: tiny (0.21 M parameters: CPU, CI) or paper (TMR's encoder, 5.1 M: latent 256,
-    6 layers, 4 heads; an epoch costs about 40x tiny's: a GPU job). Sizes in
-    pipeline/bench/evaluator/model.py."""
+    """Model size (pipeline/bench/evaluator/model.py): tiny (0.21 M parameters: CPU, CI) or paper
+    (TMR's encoder, 5.1 M: latent 256, 6 layers, 4 heads). Measured on the fixture release, one
+    CPU thread: an epoch costs 18 ms per train clip with tiny, 340 ms with paper (19x); for the
+    full InterAct's ~10,000 t2i train clips about 3 min and 57 min per epoch on one CPU thread:
+    paper is a GPU job."""
     epochs: int = Field(10, ge=1, le=100000)
     """Passes over the t2i train split."""
     batch_size: int = Field(32, ge=2, le=65536)

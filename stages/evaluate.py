@@ -14,6 +14,7 @@ from pathlib import Path
 
 import typer
 
+from pipeline.store.tables import SchemaVersionError
 from schemas.split import TASKS
 from stages.common import PARAMS_OPTION, console, fail, params_or_exit
 
@@ -65,7 +66,7 @@ def evaluate(
             checkpoint = None
         embedder = sentence_embedder() if checkpoint is not None else None
         report = score.score_predictions(task, release, scored, checkpoint, embedder)
-    except (OSError, ValueError, ImportError) as err:  # ImportError: the sentence model's package
+    except (OSError, ValueError, ImportError, SchemaVersionError) as err:  # ImportError: the sentence model's package
         fail(str(err))
     report = {**report, "release": str(release),
               "predictions": "ground truth" if ground_truth else str(predictions),

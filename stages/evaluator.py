@@ -9,11 +9,13 @@ paper for a GPU; pipeline/bench/evaluator/model.py).
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from typing import get_args
 
 import typer
 
+from pipeline.store.tables import SchemaVersionError
 from schemas.bench import EvaluatorParams
 from stages.common import PARAMS_OPTION, console, fail, params_or_exit
 
@@ -71,15 +73,20 @@ def evaluator(
     console.print(f"evaluator: {preset} on {release} (t2i train split), {epochs} epochs, batch {batch_size}, "
                   f"seed {seed}", highlight=False)
     with Live(str(log_dir), save_dvc_exp=False, dvcyaml=None, report=None) as live:
+        last = [time.perf_counter()]
+
         def log(epoch: int, loss: float) -> None:
             live.log_metric("train/loss", loss)
             live.next_step()
-            console.print(f"evaluator: epoch {epoch + 1}/{epochs}: loss {loss:.4f}", highlight=False)
+            now = time.perf_counter()
+            took = f"{now - last[0]:.1f} s" + (", reading and embedding the splits included" if epoch == 0 else "")
+            console.print(f"evaluator: epoch {epoch + 1}/{epochs}: loss {loss:.4f} ({took})", highlight=False)
+            last[0] = now
 
         try:
             state, scores, history = fit_evaluator(release, config, seed, epochs, batch_size, sentence_embedder(),
                                                    log)
-        except (OSError, ValueError, ImportError) as err:  # ImportError: the sentence model's package
+        except (OSError, ValueError, ImportError, SchemaVersionError) as err:  # ImportError: the sentence model's package
             fail(str(err))
         for k in ("R@1", "R@2", "R@3", "chance"):
             live.log_metric(f"test/{k}", scores[k], plot=False)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import zarr
+from pydantic import ValidationError
 
 from pipeline.store.arrays import (
     CHUNK_FRAMES,
@@ -27,8 +28,14 @@ from pipeline.store.arrays import (
 from pipeline.store.atomic import atomic_dir
 from pipeline.store.errors import InputSourceError, NothingWritten, ShardIntegrityError
 from pipeline.store.output import MANIFEST, check_output_dir
-from pipeline.store.tables import REJECT_SCHEMA, check_version, read_table, write_table
-from schemas.release import ReleaseManifest
+from pipeline.store.tables import (
+    REJECT_SCHEMA,
+    SchemaVersionError,
+    check_version,
+    read_table,
+    write_table,
+)
+from schemas.release import RELEASE_SCHEMA_VERSION, ReleaseManifest
 from schemas.shards import (
     FRAME_ARRAYS,
     REQUIRED_COLUMNS,
@@ -37,6 +44,7 @@ from schemas.shards import (
     ArrayInfo,
     SequenceRow,
     StageManifest,
+    schema_major,
 )
 
 SEQUENCES = "sequences.parquet"
@@ -404,9 +412,19 @@ class StageReader:
 
     def manifest(self) -> StageManifest:
         """The stage manifest; a release folder's is the richer `ReleaseManifest`."""
-        data = json.loads((self.path / MANIFEST).read_text())
+        path = self.path / MANIFEST
+        data = json.loads(path.read_text())
         model = ReleaseManifest if data.get("stage") == "release" else StageManifest
-        return model.model_validate(data)
+        if model is ReleaseManifest:
+            found = str(data.get("release_schema_version"))
+            if schema_major(found) != schema_major(RELEASE_SCHEMA_VERSION):
+                raise SchemaVersionError(f"{path}: a release manifest of schema {found}; this toolkit reads "
+                                         f"{RELEASE_SCHEMA_VERSION}. Rebuild it with `dvc repro release`.")
+        try:
+            return model.model_validate(data)
+        except ValidationError as err:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in err.errors())
+            raise ValueError(f"{path}: not a valid {model.__name__} ({problems})") from None
 
     def _row_index(self, seq_id: str) -> int:
         try:

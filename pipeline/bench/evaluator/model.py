@@ -32,10 +32,10 @@ class EvaluatorConfig:
 
 TINY = EvaluatorConfig()
 # TMR's encoder size (latent 256, 6 layers, 4 heads, feed-forward 1024): 5.1 M parameters
-# against TINY's 0.21 M, plus the input projection (d_model x (3P + 240) per frame). Per
-# 300-frame clip about 3.4 GFLOP forward against TINY's 0.09 GFLOP (input projection
-# aside), so an epoch costs roughly 40x TINY's: a GPU job, not a CI one (estimates from the
-# sizes, not timed).
+# against TINY's 0.21 M, plus the input projection (d_model x (3P + 240) per frame). Timed on
+# the fixture release (22 train clips of 300 frames, batch 32, one CPU thread): an epoch 7.5 s
+# against TINY's 0.4 s (19x), i.e. about 1 h per epoch of the full InterAct on one thread:
+# a GPU job, not a CI one.
 PAPER = EvaluatorConfig(d_model=256, n_layers=6, n_heads=4, ff_dim=1024, embed_dim=256, text_hidden=512,
                         dropout=0.1)
 PRESETS = {"tiny": TINY, "paper": PAPER}  # the evaluator.preset param

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+
 import pytest
 
 from pipeline.bench.data import TaskSpec, task_dataset
 from pipeline.bench.data.release import open_release
+from pipeline.store.tables import SchemaVersionError
 
 
 def test_a_missing_release_names_folder_task_and_split(tmp_path):
@@ -25,6 +29,21 @@ def test_a_stage_folder_that_is_not_a_release_is_refused(release):
     split_shard = release.parent.parent / "split" / "grab"
     with pytest.raises(ValueError, match="names stage 'split'; the benchmark reads released shards only"):
         open_release(split_shard, "t2i", "train")
+
+
+def test_a_release_of_an_earlier_manifest_schema_says_to_rebuild_it(release, tmp_path):
+    """A release built before its manifest named the marker sets (schema 1.x)."""
+    old = tmp_path / "InterAct"
+    shutil.copytree(release, old)
+    manifest = json.loads((old / "manifest.json").read_text())
+    del manifest["marker_sets"]
+    (old / "manifest.json").write_text(json.dumps({**manifest, "release_schema_version": "1.0"}))
+    with pytest.raises(SchemaVersionError, match=rf"{old / 'manifest.json'}: a release manifest of schema 1.0; "
+                                                 r"this toolkit reads 2\.0\. Rebuild it with `dvc repro release`"):
+        open_release(old, "t2i", "train")
+    (old / "manifest.json").write_text(json.dumps(manifest))  # the current version, a field missing
+    with pytest.raises(ValueError, match=rf"{old / 'manifest.json'}: not a valid ReleaseManifest \(marker_sets: Field required\)"):
+        open_release(old, "t2i", "train")
 
 
 @pytest.mark.parametrize(("task", "split"), [("imitation", "train"), ("t2i", "validation")])
