@@ -40,7 +40,7 @@ pytestmark = [pytest.mark.fixture_build, pytest.mark.slow, pytest.mark.usefixtur
 # a build where one passes fails here until its entry is removed.
 KNOWN = {
     # the fixture's clean truth is not clean here: measured with trimesh on the truth clips
-    # (every 5th frame), the racket grip sinks 12-13 mm into the hand and the dumbbell 25 mm
+    # (every 5th frame), the racket grip sinks 5-13 mm into the hand and the dumbbell 24-25 mm
     # into the body. The contact ratio counts penetrating vertices as touching, so mending the
     # injected 1 cm (raw 15 mm) lowers it
     ("contact_ratio", "imhd"): "mending the injected 1 cm penetration lowers the contact ratio, which counts "
