@@ -460,13 +460,13 @@ stages:
       - evaluator
     outs:
       - ${evaluator.out}
+    # benchmark metrics and plots are cached (unlike the data half's, kept out of git in
+    # metrics/): `dvc exp show` / `dvc plots diff` read each experiment's copy from the cache
     metrics:
-      - ${evaluator.log_dir}/metrics.json:
-          cache: false
+      - ${evaluator.log_dir}/metrics.json
     plots:
       - ${evaluator.log_dir}/plots/metrics:
           x: step
-          cache: false
 
   ground-truth:                  # the "Ground Truth" row of the param task: its test split scored against itself
     cmd: interact evaluate --ground-truth --checkpoint ${evaluate.checkpoint} --out metrics/ground_truth/${task}.json
@@ -499,5 +499,4 @@ stages:
       - data_dir
       - evaluate
     metrics:
-      - metrics/ground_truth/${task}.json:
-          cache: false
+      - metrics/ground_truth/${task}.json   # cached, as the evaluator's: `dvc exp show` compares tasks

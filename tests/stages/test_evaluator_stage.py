@@ -75,3 +75,14 @@ def test_a_preset_outside_the_params_exits_1(release, tmp_path):
 def test_a_missing_release_exits_1(tmp_path):
     res = run(tmp_path / "nowhere", tmp_path / "out")
     assert res.returncode == 1 and "no release folder here" in res.stderr
+
+
+def test_the_benchmark_metrics_are_cached_so_that_dvc_exp_show_compares_experiments():
+    """metrics/ is kept out of git, so an uncached metrics file there is in no experiment's
+    commit and `dvc exp show` shows "!" for it; a cached one is read from the DVC cache."""
+    import yaml
+
+    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    for name in ("evaluator", "ground-truth"):
+        declared = stages[name]["metrics"] + stages[name].get("plots", [])
+        assert declared and all(isinstance(m, str) or next(iter(m.values())).get("cache", True) for m in declared), name
