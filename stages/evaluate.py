@@ -16,7 +16,7 @@ import typer
 
 from pipeline.store.tables import SchemaVersionError
 from schemas.split import TASKS
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
 
 
 def sentence_embedder():
@@ -47,7 +47,7 @@ def evaluate(
 
     p = params_or_exit(params_path)
     task = task or p.task
-    release = release or p.data_dir / "release" / p.evaluate.release
+    release = release or stage_dir(p, "release", p.evaluate.release)
     if task not in TASKS:
         fail(f"--task {task!r}: expected one of {list(TASKS)}")
     if ground_truth == (predictions is not None):

@@ -17,7 +17,7 @@ import typer
 
 from pipeline.store.tables import SchemaVersionError
 from schemas.bench import EvaluatorParams
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit
+from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
 
 SCORED = ("R@1", "R@2", "R@3", "batch", "chance", "n_train", "n_test")
 
@@ -52,7 +52,7 @@ def evaluator(
     (its plot rows carry a timestamp: the only bytes that differ between two runs)."""
     p = params_or_exit(params_path)
     ev = p.evaluator
-    release = release or p.data_dir / "release" / ev.release
+    release = release or stage_dir(p, "release", ev.release)
     out, log_dir = out or ev.out, log_dir or ev.log_dir
     preset, epochs = preset or ev.preset, epochs or ev.epochs
     batch_size, seed = batch_size or ev.batch_size, p.seed if seed is None else seed

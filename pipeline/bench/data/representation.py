@@ -60,6 +60,19 @@ class Normalisation:
         write_npz(path, {**arrays, "task": np.str_(self.task), "n_samples": np.int64(self.n_samples),
                          "n_frames": np.int64(self.n_frames)})
 
+    def as_dict(self, groups: tuple[str, ...] | None = None) -> dict:
+        """Plain lists and numbers (of ``groups``, default all): what a torch checkpoint stores."""
+        groups = tuple(self.mean) if groups is None else groups
+        return {"task": self.task, "n_samples": self.n_samples, "n_frames": self.n_frames,
+                "mean": {g: self.mean[g].tolist() for g in groups}, "std": {g: self.std[g].tolist() for g in groups}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Normalisation:
+        """The inverse of `as_dict`."""
+        return cls(d["task"], {g: np.asarray(v, dtype=np.float64) for g, v in d["mean"].items()},
+                   {g: np.asarray(v, dtype=np.float64) for g, v in d["std"].items()}, int(d["n_samples"]),
+                   int(d["n_frames"]))
+
     @classmethod
     def load(cls, path: str | os.PathLike) -> Normalisation:
         with np.load(path, allow_pickle=False) as data:

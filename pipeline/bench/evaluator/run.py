@@ -47,21 +47,15 @@ def release_items(release_dir: str | os.PathLike, split: str, embedder: TextEmbe
     samples = [dataset[i] for i in range(len(dataset))]
     sentences = np.asarray(embedder.encode([s["text"] for s in samples]), dtype=np.float32)
     items = [training_item(s, e) for s, e in zip(samples, sentences, strict=True)]
-    norm = dataset.normalisation
     inputs = {"representation": {g: list(dataset.representation[g]) for g in GROUPS},
               "marker_set": dict(dataset.marker_sets), "n_markers": int(samples[0]["human"].shape[1] // 3),
-              "normalisation": {"task": norm.task, "n_samples": norm.n_samples, "n_frames": norm.n_frames,
-                                "mean": {g: norm.mean[g].tolist() for g in GROUPS},
-                                "std": {g: norm.std[g].tolist() for g in GROUPS}}}
+              "normalisation": dataset.normalisation.as_dict(GROUPS)}
     return items, inputs
 
 
 def checkpoint_normalisation(inputs: Mapping[str, Any]) -> Normalisation:
     """The input statistics a checkpoint's evaluator was trained with (its ``inputs``)."""
-    n = inputs["normalisation"]
-    return Normalisation(n["task"], {g: np.asarray(v, dtype=np.float64) for g, v in n["mean"].items()},
-                         {g: np.asarray(v, dtype=np.float64) for g, v in n["std"].items()},
-                         int(n["n_samples"]), int(n["n_frames"]))
+    return Normalisation.from_dict(inputs["normalisation"])
 
 
 def fit_evaluator(release_dir: str | os.PathLike, config: EvaluatorConfig, seed: int, epochs: int,
