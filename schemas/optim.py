@@ -12,9 +12,9 @@ of full-mesh vertices it stands for (so they estimate the full-mesh sums).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from schemas.agree import at_most
 from schemas.section import _Section
@@ -128,12 +128,36 @@ class CorrectParams(_Optimisation):
     """Range-of-motion limits file (JSON, `pipeline.optim.hand_limits`; the hand-limits stage
     writes it); null: no range-of-motion prior (library use; the correct stage needs the file)."""
 
+    per_source: dict[str, dict[str, Any]] = {}
+    """[ours] settings of this section that differ for one source, e.g. ``omomo: {object_free:
+    true}``: a source whose defect is in its object track (OMOMO's objects float off the
+    hands it did not capture) mends it by moving the object, not the body that is right."""
+
     @model_validator(mode="after")
     def _contact_ramp(self) -> CorrectParams:
         # c_i ramps linearly from 1 at touch to 0 at release: (release - d) / (release - touch)
         at_most(self, "contact_touch_m", "contact_release_m", "the contact indicator ramps down from "
                 "touch to release", strict=True)
         return self
+
+    @model_validator(mode="after")
+    def _per_source(self) -> CorrectParams:
+        for source in self.per_source:
+            self.for_source(source)  # every override validates as the section does
+        return self
+
+    def for_source(self, source: str) -> CorrectParams:
+        """This section with ``per_source[source]`` applied (itself where there is none)."""
+        update = self.per_source.get(source)
+        if not update:
+            return self
+        if "per_source" in update:
+            raise ValueError(f"per_source.{source}: per_source cannot be nested")
+        try:
+            return type(self).model_validate({**self.model_dump(exclude={"per_source"}), **update})
+        except ValidationError as e:
+            where = "; ".join(f"{'.'.join(map(str, err['loc'])) or source}: {err['msg']}" for err in e.errors())
+            raise ValueError(f"per_source.{source}: {where}") from None
 
 
 class HandLimitsParams(_Section):

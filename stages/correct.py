@@ -73,7 +73,7 @@ def correct(
     src, out = open_output(params, "correct", "markers", source, in_dir, out_dir, force)
     note_device("correct", params.correct.device)
     with refusals(FileNotFoundError, StageFailed):
-        writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker, params.correct,
+        writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker, params.correct.for_source(source),
                                        executor_from(params), force)
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]

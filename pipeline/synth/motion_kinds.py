@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pipeline.synth.motion_clearance import CHECK_FPS, MAX_BODY_DEPTH_M, body_depth
 from pipeline.synth.motion_grips import back_point, fit_grip, handle_grip, side_grip, side_point
 from pipeline.synth.motion_plan import (
     Carry,
@@ -37,7 +38,6 @@ from pipeline.synth.motion_plan import (
     to_world,
 )
 from pipeline.synth.motion_rig import (
-    ELBOW_HINGE,
     SIDES,
     J,
     Rig,
@@ -55,6 +55,8 @@ SEAT_CLEARANCE = 0.01  # between the back and the backrest (m)
 TURN_SHORT = 0.2  # the turn before sitting starts this far in front of the sitting spot (m)
 SEAT_JOINTS = [J[j] for j in ("pelvis", "left_hip", "right_hip", "spine1")]  # what sits on a seat
 SIT_BACK = (-0.46, -0.42, -0.38, -0.34, -0.30, -0.26, -0.22)  # pelvis behind the feet when seated, tried in turn (m)
+CLEARANCE_STEP_M = 0.04  # a roomier placement (`build`) moves the object this much farther
+CLEARANCE_STEPS = 8  # ... tried this many times
 REACH = 0.95  # fraction of the full arm length a target may ask for
 FOLDED = 0.3  # ... and the least (the elbow bent to about 145 degrees)
 
@@ -186,12 +188,16 @@ def _reaching(posture: Posture, curl: dict[str, tuple[float, float]]) -> Posture
 # ---------------------------------------------------------------- two-handed boxes
 
 
-def _box_grips(rig: Rig, obj: ObjectSpec, pos: np.ndarray, posture: Posture) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _box_grips(rig: Rig, obj: ObjectSpec, pos: np.ndarray, posture: Posture,
+               clearance: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Palm point and hand rotation (object frame) of both hands on the +-x sides of a box
-    standing level at ``pos`` (root frame, yaw 0), fingers continuing each arm's line."""
+    standing level at ``pos`` (root frame, yaw 0), fingers continuing each arm's line. Each
+    ``clearance`` step grips nearer the near face: on a box wider than the shoulders the
+    forearm, on the arm's line, runs inside the box's side behind the palm."""
     v = obj.mesh.vertices
     y = v[:, 1].min() + 0.7 * (v[:, 1].max() - v[:, 1].min())
-    z = v[:, 2].min() + 0.35 * (v[:, 2].max() - v[:, 2].min())  # the near half, as people hold boxes
+    depth = max(0.35 - 0.08 * clearance, 0.03)  # the near half, as people hold boxes
+    z = v[:, 2].min() + depth * (v[:, 2].max() - v[:, 2].min())
     _, joints = _upper_body(rig, posture)
     grips = {}
     for side, sign in (("left", 1.0), ("right", -1.0)):
@@ -215,19 +221,21 @@ def _closed(posture: Posture, curl: dict[str, tuple[float, float]]) -> Posture:
     return posture
 
 
-def _box_pickup(rig: Rig, obj: ObjectSpec, base: Posture):
+def _box_pickup(rig: Rig, obj: ObjectSpec, base: Posture, clearance: int = 0):
     """Where a box rests in front of the feet and the crouch that reaches its sides:
-    (rest position (3,) root frame, crouched posture with both arms on the box, grips, curls)."""
+    (rest position (3,) root frame, crouched posture with both arms on the box, grips, curls).
+    Each ``clearance`` step puts the box CLEARANCE_STEP_M farther from the toes (room for
+    the knees)."""
     v = obj.mesh.vertices
-    pos = np.array([0.0, obj.rest_height, _toe_z(rig) + 0.06 - v[:, 2].min()])
+    pos = np.array([0.0, obj.rest_height, _toe_z(rig) + 0.06 + CLEARANCE_STEP_M * clearance - v[:, 2].min()])
 
     def feasible(s):
         p = bent(base, s)
-        return _reachable(rig, p, _grip_targets(_box_grips(rig, obj, pos, p), pos))
+        return _reachable(rig, p, _grip_targets(_box_grips(rig, obj, pos, p, clearance), pos))
 
     s = _choose(list(np.linspace(0.0, 1.3, 27)), feasible, f"crouch for {obj.name}")
     crouch = bent(base, s)
-    grips, curl = _fitted(rig, obj, _box_grips(rig, obj, pos, crouch))
+    grips, curl = _fitted(rig, obj, _box_grips(rig, obj, pos, crouch, clearance))
     for side, (point, rot) in grips.items():
         crouch = _set_arm(rig, crouch, side, point + pos, rot)
     return pos, crouch, grips, curl
@@ -242,11 +250,12 @@ def _fitted(rig: Rig, obj: ObjectSpec, grips: dict, ref: str = "palm") -> tuple[
     return fitted, curl
 
 
-def _held_in_front(rig: Rig, obj: ObjectSpec, grips: dict, base: Posture) -> np.ndarray:
+def _held_in_front(rig: Rig, obj: ObjectSpec, grips: dict, base: Posture, clearance: int = 0) -> np.ndarray:
     """Root-frame position of a box held level in front of an upright body, its near face
-    clear of the belly."""
+    clear of the belly; each ``clearance`` step holds it CLEARANCE_STEP_M farther forward
+    (room for the forearms along its sides)."""
     v = obj.mesh.vertices
-    z = 0.2 - v[:, 2].min()
+    z = 0.2 + CLEARANCE_STEP_M * clearance - v[:, 2].min()
     h0 = standing_height(rig)
     cands = [np.array([0.0, h0 + dy, z + dz]) for dy in np.linspace(-0.25, 0.35, 25) for dz in (0.0, 0.04, 0.08)]
     return _choose(cands, lambda p: _reachable(rig, base, _grip_targets(grips, p)), f"carry height for {obj.name}")
@@ -319,9 +328,9 @@ def build_carry(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
     """(Walk to) a box, lift it with both hands, (carry it and) put it down."""
     stand = standing(rig)
     d = _begin(rig, ph, p, stand)
-    rest_local, crouch, grips, curl = _box_pickup(rig, obj, stand)
+    rest_local, crouch, grips, curl = _box_pickup(rig, obj, stand, p.get("clearance", 0))
     rest = _world(d, np.eye(3), rest_local)
-    held_local = _held_in_front(rig, obj, grips, stand)
+    held_local = _held_in_front(rig, obj, grips, stand, p.get("clearance", 0))
     reach = _reaching(crouch, curl)
     closed = _closed(reach, curl)
     upright = replace(_closed(stand, curl), swing=0.0)
@@ -583,7 +592,8 @@ def build_kick(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
     centre = toe + fwd * np.sqrt(max(r**2 - (r - h) ** 2, 0.0))
     centre[1] = obj.rest_height
     plan.obj = ObjectMotion(rest=(np.eye(3), centre),
-                            roll=Roll(t0=t_kick, direction=fwd, distance=p["roll_dist"], tau=0.9, radius=r))
+                            roll=Roll(t0=t_kick, direction=fwd, distance=p["roll_dist"],
+                                      tau=0.9 / (1.0 + 0.5 * p.get("clearance", 0)), radius=r))
     return plan
 
 
@@ -643,17 +653,23 @@ def build_swing(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
 
 
 def build_exercise(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
-    """Arm curls with a dumbbell or kettlebell held in the right hand."""
+    """Hammer curls (palm facing the thigh, thumb forward: the weights swing beside the body,
+    not through it) with a dumbbell or kettlebell held in the right hand."""
     point, rot = handle_grip("right", obj, np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]))
     point, curl_right = fit_grip(rig, "right", point, rot, obj.mesh)
     curl = {"right": curl_right}
-    rel = np.array([-0.05, -1.0, 0.12])
-    down = _tool_posture(rig, standing(rig), "right", rel / np.linalg.norm(rel) * 0.9 * _arm_length(rig, "right"),
-                         np.array([0.0, 0.0, 1.0]), np.array([-1.0, 0.0, 0.0]))
+    step = p.get("clearance", 0)  # each step: the hand 3 cm farther out
+    out = -0.1 - 0.03 * step
+    length = _arm_length(rig, "right")
+    medial = np.array([1.0, 0.0, 0.0])  # the right palm faces the body
+    # down: the arm hangs, thumb forward; up: the forearm raised in front (elbow at the side),
+    # thumb up and back, at right angles to the forearm
+    rel = np.array([out, -1.0, 0.12])
+    down = _tool_posture(rig, standing(rig), "right", rel / np.linalg.norm(rel) * 0.9 * length, medial,
+                         np.array([0.0, 0.0, 1.0]))
     down = replace(_closed(down, curl), swing=0.0)
-    arm = down.arm("right")
-    arm[2] = axis_rotation(ELBOW_HINGE["right"], 2.0)[0] @ arm[2]
-    up = down.with_arm("right", arm)
+    up = _tool_posture(rig, down, "right", np.array([out, -0.12, 0.25]) * length / 0.55, medial,
+                       np.array([0.0, 0.7, -0.7]))
     d = _begin(rig, ph, p, down)
     while ph.has("up"):
         d.to(ph.take("up"), up)
@@ -742,15 +758,32 @@ BUILDERS = {
 }
 TABLETOP_USES = {"drink": "drink", "tabletop_lift": "inspect", "tabletop_pass": "pass"}
 KINDS = tuple(BUILDERS) + tuple(TABLETOP_USES)
+ROOMY = ("carry", "lift", "exercise", "kick")  # kinds whose builder reads params["clearance"]
 
 
 def build(kind: str, rig: Rig, source: str, obj_name: str, phases: tuple, params: dict) -> Plan:
-    """The plan of one clip of ``kind`` with ``source``'s object ``obj_name``."""
+    """The plan of one clip of ``kind`` with ``source``'s object ``obj_name``, its body off
+    the hands clear of the object (`motion_clearance.MAX_BODY_DEPTH_M`): the kinds that can
+    make room (ROOMY) are built again a `clearance` step roomier until it is."""
     obj = object_spec(source, obj_name)
-    ph = Phases(phases)
     if kind in TABLETOP_USES:
         table = object_spec(source, "table")
-        return build_tabletop(rig, obj, ph, params, table, TABLETOP_USES[kind])
-    if kind not in BUILDERS:
+        builder = lambda ph, p: build_tabletop(rig, obj, ph, p, table, TABLETOP_USES[kind])  # noqa: E731
+    elif kind in BUILDERS:
+        builder = lambda ph, p: BUILDERS[kind](rig, obj, ph, p)  # noqa: E731
+    else:
         raise KeyError(f"unknown motion kind {kind!r}: expected one of {sorted(KINDS)}")
-    return BUILDERS[kind](rig, obj, ph, params)
+    mesh = (np.asarray(obj.mesh.vertices, float), np.asarray(obj.mesh.faces, np.int64))
+    depths = []
+    for step in range(CLEARANCE_STEPS if kind in ROOMY else 1):
+        try:
+            plan = builder(Phases(phases), {**params, "clearance": step})
+        except RuntimeError:  # this much room puts the object out of reach
+            break
+        depths.append(body_depth(rig, evaluate(plan, np.arange(0.0, plan.duration, 1.0 / CHECK_FPS)), *mesh).max())
+        if depths[-1] <= MAX_BODY_DEPTH_M:
+            return plan
+    if not depths:
+        return builder(Phases(phases), dict(params))  # raises why the plan cannot be built
+    raise RuntimeError(f"{kind} with {source}/{obj_name}: the body sinks {1e3 * min(depths):.1f} mm into the object "
+                       f"at best over {len(depths)} placements (at most {1e3 * MAX_BODY_DEPTH_M:.0f} mm)")

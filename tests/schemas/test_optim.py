@@ -43,3 +43,17 @@ def test_params_yaml_holds_the_defaults_and_names_a_bad_key(tmp_path):
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(raw))
     with pytest.raises(ParamsError, match="'augment.n_variants' = -1"):
         load_params(tmp_path / "params.yaml")
+
+
+def test_per_source_settings_apply_to_their_source_only_and_are_checked():
+    c = CorrectParams(per_source={"omomo": {"object_free": True, "object_reconstruction_weight": 1.0}})
+    omomo, grab = c.for_source("omomo"), c.for_source("grab")
+    assert (omomo.object_free, omomo.object_reconstruction_weight, omomo.per_source) == (True, 1.0, {})
+    assert grab is c and not grab.object_free
+    assert omomo.body_iterations == c.body_iterations  # the rest as the section sets it
+    with pytest.raises(pydantic.ValidationError, match=r"per_source.omomo: objet_free: Extra inputs"):
+        CorrectParams(per_source={"omomo": {"objet_free": True}})
+    with pytest.raises(pydantic.ValidationError, match=r"per_source.imhd: body_lr: Input should be greater than 0"):
+        CorrectParams(per_source={"imhd": {"body_lr": -1}})
+    with pytest.raises(pydantic.ValidationError, match="cannot be nested"):
+        CorrectParams(per_source={"imhd": {"per_source": {}}})

@@ -177,3 +177,48 @@ def test_sampling_is_deterministic(body_models_root):
     for field in ("transl", "body_pose", "left_hand_pose", "object_translation", "object_rotation", "betas"):
         assert np.array_equal(getattr(first, field), getattr(again, field)), f"{field} differs between runs"
     assert (first.text, first.action, first.artifacts) == (again.text, again.action, {})
+
+
+# ---------------------------------------------------------------- a clean truth: no body inside the object
+
+
+@pytest.mark.parametrize("source", ("omomo", "imhd"))
+def test_the_body_off_the_hands_stays_out_of_the_object(source, body_models_root):
+    """The clean truth must be clean: knees, forearms, hips clear of boxes and dumbbells
+    (these sources' kinds once sank the body 18-31 mm into them)."""
+    from pipeline.synth.motion_clearance import CHECK_FPS, MAX_BODY_DEPTH_M, body_depth
+    from pipeline.synth.motion_plan import evaluate
+
+    for spec in fixture_clips(source):
+        plan = spec.plan(body_models_root)
+        frames = evaluate(plan, np.arange(0.0, spec.duration, 0.5 / CHECK_FPS))  # twice the build's check rate
+        depth = body_depth(plan.rig, frames, *_mesh_arrays(source, spec.object))
+        print(f"{source}/{spec.name} [{spec.kind}]: body off the hands at most {depth.max() * 1e3:.2f} mm inside")
+        assert depth.max() <= MAX_BODY_DEPTH_M + 0.001, f"{spec.name}: {depth.max() * 1e3:.1f} mm inside at " \
+                                                        f"t = {frames.t[np.argmax(depth)]:.2f} s"
+
+
+def test_body_depth_measures_an_object_put_inside_the_body(body_models_root):
+    from pipeline.synth.motion_clearance import body_depth
+    from pipeline.synth.motion_plan import evaluate
+
+    spec = fixture_clips("omomo")[2]  # the small box, held in front
+    plan = spec.plan(body_models_root)
+    frames = evaluate(plan, np.array([0.0, spec.duration / 2]))
+    mesh = _mesh_arrays("omomo", spec.object)
+    assert body_depth(plan.rig, frames, *mesh)[0] == 0.0  # resting on the floor before the lift
+    pelvis = frames.transl + plan.rig.joints[0] - mesh[0].mean(axis=0)  # the box's centre at the pelvis
+    inside = dataclasses.replace(frames, obj_rot=np.broadcast_to(np.eye(3), (2, 3, 3)).copy(), obj_pos=pelvis)
+    assert (body_depth(plan.rig, inside, *mesh) > 0.05).all()
+
+
+def test_a_kind_that_cannot_make_room_is_refused(body_models_root, monkeypatch):
+    from pipeline.synth import motion_kinds
+
+    monkeypatch.setattr(motion_kinds, "MAX_BODY_DEPTH_M", -1.0)  # no placement can clear this
+    monkeypatch.setattr(motion_kinds, "CLEARANCE_STEPS", 2)
+    spec = fixture_clips("omomo")[2]
+    body = rig(body_models_root, spec.body_model, spec.gender, np.asarray(spec.betas))
+    with pytest.raises(RuntimeError, match=r"lift with omomo/smallbox: the body sinks .* mm into the object at best "
+                                           r"over \d+ placements"):
+        motion_kinds.build(spec.kind, body, spec.source, spec.object, spec.phases, dict(spec.params))
