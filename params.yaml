@@ -114,6 +114,13 @@ correct:
   divergence_factor: 10.0          # diverged: loss not finite or above this x its start ...
   divergence_floor: 1.0            # ... or above this x the factor (clean inputs start near 0)
   keep_if_worse: [penetration_m, jitter_object]  # [ours] a clip whose correction worsens these stays as captured (status kept)
+  per_source:                      # [ours] settings above that differ for one source
+    omomo:                         # its body is right (mocap), its object off the hands: move the object, keep the body
+      object_free: true
+      object_knot_frames: 30
+      object_reconstruction_weight: 10.0
+      human_reconstruction_weight: 100000.0
+      body_lr: 0.001
 
 augment:
   device: cpu

@@ -7,6 +7,11 @@ world of align, at the frames the native files hold. As in tests/stages/test_ali
 native frames after a turn about the vertical plus a shift fitted once per clip, on the
 raw (markers-stage) markers against the truth's, and applied to every version of the clip
 (raw and corrected alike), so that each is measured in the same frame.
+
+For a source that stores no hand pose (CHAIRS, OMOMO) the truth's hands are the flat ones
+its reader gives (the truth is what the format carries), not the clean motion's: there is no
+truth for the fingers, and the correction's hand step is meant to pose them. The fingertip
+markers are left out of those sources' marker error.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import body_layer
 from pipeline.motion.world import frame_object_vertices
 from pipeline.store import StageReader
+from tests.native_release import NO_HANDS
 from tests.stages.test_align_truth import match_truth, shared_vertices, truth_window, yaw_fit
 
 
@@ -40,10 +46,11 @@ class TruthClip:
     object_pairs: tuple[np.ndarray, np.ndarray]
     rotation: np.ndarray
     shift: np.ndarray
+    compared: np.ndarray  # the markers with a truth (K,) indices into the set
 
     def marker_error(self, markers: np.ndarray) -> float:
-        """Mean per-marker position error (m) of a version's markers (T,M,3)."""
-        m = markers[self.sel] @ self.rotation.T + self.shift
+        """Mean per-marker position error (m) of a version's markers (T,M,3), over ``compared``."""
+        m = markers[self.sel][:, self.compared] @ self.rotation.T + self.shift
         return float(np.linalg.norm(m - self.markers, axis=-1).mean())
 
     def object_error(self, template: np.ndarray, frames: dict[str, np.ndarray]) -> float:
@@ -57,6 +64,15 @@ class TruthClip:
 @cache
 def _marker_ids(root: str, family: str, set_name: str) -> np.ndarray:
     return np.asarray(load_marker_set(set_name, Path(root)).ids)
+
+
+@cache
+def _compared(root: str, set_name: str, hands: bool) -> np.ndarray:
+    """The markers of the set that have a truth: all, or all but the fingertips."""
+    mset = load_marker_set(set_name, Path(root))
+    tips = set() if hands else {int(i) for role in ("left_fingertips", "right_fingertips")
+                                 for i in mset.roles.get(role, ())}
+    return np.array([i for i in range(len(mset.ids)) if i not in tips])
 
 
 def truth_clips(raw_dir: Path, sources_dir: Path, bodies: Path, marker_sets: dict[str, str]) -> dict[str, TruthClip]:
@@ -80,16 +96,17 @@ def truth_clips(raw_dir: Path, sources_dir: Path, bodies: Path, marker_sets: dic
         t = {k: v[offset + sel] for k, v in truth.frames(base).items()}
         family = t_row["body_model"]
         layer = body_layer(bodies, family, t_row["gender"], num_betas=16, dtype=torch.float64)
-        ids = _marker_ids(str(bodies), family, marker_sets[family])
+        compared = _compared(str(bodies), marker_sets[family], source not in NO_HANDS)
+        ids = _marker_ids(str(bodies), family, marker_sets[family])[compared]
         truth_markers = body_vertices(layer, t, truth.static(base, "betas"))[:, ids]
-        raw_markers = raw.frames(clip_id, ["markers"])["markers"][sel]
+        raw_markers = raw.frames(clip_id, ["markers"])["markers"][sel][:, compared]
         rotation, shift = yaw_fit(raw_markers.reshape(-1, 3), truth_markers.reshape(-1, 3))
         tpl_a = raw.objects()[row["object"]]["vertices"]
         tpl_t = truth.objects()[t_row["object"]]["vertices"]
         pairs = (np.arange(len(tpl_a)), np.arange(len(tpl_t))) if tpl_a.shape == tpl_t.shape else \
             shared_vertices(tpl_a, tpl_t)
         truth_object = frame_object_vertices(tpl_t, t)
-        out[clip_id] = TruthClip(clip_id, sel, truth_markers, truth_object, pairs, rotation, shift)
+        out[clip_id] = TruthClip(clip_id, sel, truth_markers, truth_object, pairs, rotation, shift, compared)
     return out
 
 

@@ -39,19 +39,14 @@ pytestmark = [pytest.mark.fixture_build, pytest.mark.slow, pytest.mark.usefixtur
 # Known failures of the must-show (issue 12, open), measured on the fixture build; strict:
 # a build where one passes fails here until its entry is removed.
 KNOWN = {
-    # the fixture's clean truth is not clean here: measured with trimesh on the truth clips
-    # (every 5th frame), the racket grip sinks 5-13 mm into the hand and the dumbbell 24-25 mm
-    # into the body. The contact ratio counts penetrating vertices as touching, so mending the
-    # injected 1 cm (raw 15 mm) lowers it
+    # The clean truth is clean now (pipeline/synth/motion_clearance: no body vertex off the
+    # hands deeper than 3 mm in any clip). The contact ratio counts penetrating vertices as
+    # touching, and IMHD's injected 1 cm sinks the hands into handles 1.2-1.6 cm thick: the
+    # back of a sunk hand lies within the 2 cm band, and mending the penetration (raw 7.1 ->
+    # 2.2 mm) takes it out of the band. Per clip: tennis 0.0325 -> 0.0273, dumbbell 0.0386 ->
+    # 0.0347 (the suitcase clips are kept as captured)
     ("contact_ratio", "imhd"): "mending the injected 1 cm penetration lowers the contact ratio, which counts "
-                               "penetrating vertices as touching (measured 0.0321 -> 0.0290)",
-    # the truth's large box sits up to 29 mm inside the body and its hands 7-9 mm inside the
-    # boxes; the "gap" artifact moves a two-handed box along one hand's normal, i.e. into the
-    # other hand and the body (raw: up to 45 mm). With the object kept the body moves to mend it
-    # (0.00 -> 7.75 mm); with object_free + contact_moves_object the object leaves the truth
-    # too (object 16.48 -> 17.11 mm, markers 7.25 mm). Needs a clean truth from pipeline/synth
-    ("truth_markers", "omomo"): "the injected gap displaces the object; the correction keeps the object and "
-                                "moves the body to it, off the truth (measured 0.00 -> 7.75 mm)",
+                               "penetrating vertices as touching (measured 0.0306 -> 0.0277)",
 }
 
 

@@ -27,8 +27,9 @@ def test_unknown_keys_and_bad_values_fail(model):
 
 def test_params_yaml_holds_the_defaults_and_names_a_bad_key(tmp_path):
     """The shipped params.yaml sets every knob of the three sections to its default (threads
-    aside: one per worker of the two-process pool; and correct.hand_limits, the hand-limits
-    stage's file, which a library call has not); a bad value names its key."""
+    aside: one per worker of the two-process pool; correct.hand_limits, the hand-limits
+    stage's file, which a library call has not; and correct.per_source, the fixture's OMOMO
+    setting); a bad value names its key."""
     import yaml
 
     from schemas.params import ParamsError, load_params
@@ -37,7 +38,7 @@ def test_params_yaml_holds_the_defaults_and_names_a_bad_key(tmp_path):
     params = load_params(REPO / "params.yaml")
     for section, model in (("correct", CorrectParams), ("augment", AugmentParams), ("filter", FilterParams)):
         shipped, default = getattr(params, section).model_dump(), model().model_dump()
-        assert {k for k in shipped if shipped[k] != default[k]} <= {"threads", "hand_limits"}, section
+        assert {k for k in shipped if shipped[k] != default[k]} <= {"threads", "hand_limits", "per_source"}, section
     raw = yaml.safe_load((REPO / "params.yaml").read_text())
     raw["augment"]["n_variants"] = -1
     (tmp_path / "params.yaml").write_text(yaml.safe_dump(raw))
