@@ -28,6 +28,9 @@ from pipeline.body.forward import body_vertices
 from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import body_layer
 from pipeline.motion.world import frame_object_vertices
+from pipeline.objects.assets import AssetConfig
+from pipeline.geometry.sdf import SDFGrid
+from pipeline.quality.clip import clip_quality
 from pipeline.store import StageReader
 from tests.native_release import NO_HANDS
 from tests.stages.test_align_truth import match_truth, shared_vertices, truth_window, yaw_fit
@@ -47,6 +50,10 @@ class TruthClip:
     rotation: np.ndarray
     shift: np.ndarray
     compared: np.ndarray  # the markers with a truth (K,) indices into the set
+    frames: dict  # the truth's contract frame arrays at ``sel`` (its own world)
+    betas: np.ndarray
+    layer: object  # the truth body's smplx layer
+    object_name: str
 
     def marker_error(self, markers: np.ndarray) -> float:
         """Mean per-marker position error (m) of a version's markers (T,M,3), over ``compared``."""
@@ -106,7 +113,8 @@ def truth_clips(raw_dir: Path, sources_dir: Path, bodies: Path, marker_sets: dic
         pairs = (np.arange(len(tpl_a)), np.arange(len(tpl_t))) if tpl_a.shape == tpl_t.shape else \
             shared_vertices(tpl_a, tpl_t)
         truth_object = frame_object_vertices(tpl_t, t)
-        out[clip_id] = TruthClip(clip_id, sel, truth_markers, truth_object, pairs, rotation, shift, compared)
+        out[clip_id] = TruthClip(clip_id, sel, truth_markers, truth_object, pairs, rotation, shift, compared, t,
+                                 truth.static(base, "betas"), layer, t_row["object"])
     return out
 
 
@@ -123,4 +131,22 @@ def truth_errors(stage_dir: Path, clips: dict[str, TruthClip], seq_ids=None) -> 
         f = reader.frames(sid, names)
         template = objects[reader.row(sid)["object"]]["vertices"]
         out[sid] = (clips[sid].marker_error(f["markers"]), clips[sid].object_error(template, f))
+    return out
+
+
+def truth_contact_ratios(clips: dict[str, TruthClip], sources_dir: Path, source: str) -> dict[str, float]:
+    """seq_id -> the clean truth's contact ratio (`pipeline.quality.clip.clip_quality`) at the
+    clip's frames, with the truth's own object meshes."""
+    objects = StageReader(sources_dir / "truth" / source).objects()
+    sdf = {}
+    out = {}
+    for sid, c in clips.items():
+        if c.object_name not in sdf:
+            o = objects[c.object_name]
+            grid = SDFGrid.from_mesh(np.asarray(o["vertices"], np.float64), np.asarray(o["faces"], np.int64),
+                                     spacing=AssetConfig.sdf_spacing, padding=AssetConfig.sdf_padding, name=c.object_name)
+            sdf[c.object_name] = {"sdf_values": np.asarray(grid.values, np.float32),
+                                  "sdf_origin": np.asarray(grid.origin, np.float64),
+                                  "sdf_spacing": np.asarray(grid.spacing, np.float64)}
+        out[sid] = clip_quality(c.frames, c.betas, c.layer, sdf[c.object_name])["contact_ratio"]
     return out

@@ -23,13 +23,15 @@ import numpy as np
 import pytest
 import yaml
 
-from tests.quality.fixture_truth import truth_clips, truth_errors
+from pipeline.store import StageReader
+from tests.quality.fixture_truth import truth_clips, truth_contact_ratios, truth_errors
 
 REPO = Path(__file__).resolve().parents[2]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
 DATA = REPO / PARAMS["data_dir"]
 QUALITY = REPO / "metrics" / "quality"
 TRUTH_TOLERANCE = 0.0005  # m
+TRUTH_CONTACT_SHARE = 0.95  # of the clean truth's contact ratio, where raw's counts its penetration
 AUGMENT_PENETRATION_M = 0.005  # m above the parents' (the filter's own bound per clip is 0.01)
 AUGMENT_CONTACT_SHARE = 0.8  # of the parents' contact ratio
 JITTER_RATIO, JITTER_FLOOR = 1.1, 0.05  # m/s^2
@@ -44,7 +46,9 @@ KNOWN = {
     # touching, and IMHD's injected 1 cm sinks the hands into handles 1.2-1.6 cm thick: the
     # back of a sunk hand lies within the 2 cm band, and mending the penetration (raw 7.1 ->
     # 2.2 mm) takes it out of the band. Per clip: tennis 0.0325 -> 0.0273, dumbbell 0.0386 ->
-    # 0.0347 (the suitcase clips are kept as captured)
+    # 0.0347 (the suitcase clips are kept as captured); the clean truth's on the same frames is
+    # 0.0270 / 0.0352, the source's 0.0261 against the corrected 0.0277: raw's figure is the
+    # artifact's. The test after the contact-ratio one holds the correction to the truth's
     ("contact_ratio", "imhd"): "mending the injected 1 cm penetration lowers the contact ratio, which counts "
                                "penetrating vertices as touching (measured 0.0306 -> 0.0277)",
 }
@@ -87,6 +91,33 @@ def test_correction_never_raises_the_penetration(source):
 def test_correction_never_lowers_the_contact_ratio(source):
     raw, corrected = _print_table(source)
     assert corrected["contact_ratio"] >= raw["contact_ratio"]
+
+
+@pytest.mark.parametrize("source", sorted(s for check, s in KNOWN if check == "contact_ratio"))
+def test_where_raw_counts_its_penetration_as_contact_the_correction_gives_the_truths(source):
+    """The known contact-ratio cases: raw's figure is inflated by the injected penetration
+    (a sunk hand's back lies within the band); the corrected figure must come back to the
+    clean truth's on the same frames (within TRUTH_CONTACT_SHARE), not stay below it."""
+    _require_build(source)
+    truth_root = REPO / PARAMS["synth"]["sources_dir"]
+    raw_dir = DATA / "markers" / source
+    clips = truth_clips(raw_dir, truth_root, REPO / PARAMS["body_models"]["root"], PARAMS["markers"]["sets"])
+    truth = truth_contact_ratios(clips, truth_root, source)
+    corrected = StageReader(DATA / "correct" / source)
+    rows = {sid: corrected.row(sid) for sid in truth}
+    frames = [clips[sid].sel.size for sid in truth]
+
+    def mean(values):
+        return float(np.average(values, weights=frames))
+
+    figures = {k: mean([rows[sid][f"{k}_contact_ratio"] for sid in truth]) for k in ("before", "after")}
+    figures["truth"] = mean([truth[sid] for sid in truth])
+    for sid in sorted(truth):
+        print(f"  {sid}: raw {rows[sid]['before_contact_ratio']:.4f} corrected {rows[sid]['after_contact_ratio']:.4f} "
+              f"truth {truth[sid]:.4f} ({rows[sid]['correct_status']})")
+    print(f"{source}: contact ratio raw {figures['before']:.4f}, corrected {figures['after']:.4f}, clean truth "
+          f"{figures['truth']:.4f}")
+    assert figures["after"] >= TRUTH_CONTACT_SHARE * figures["truth"]
 
 
 @pytest.mark.parametrize("source", _cases("jitter_object"))
