@@ -27,9 +27,9 @@ import torch
 from pipeline.body.forward import body_vertices
 from pipeline.body.marker_sets import load_marker_set
 from pipeline.body.models import body_layer
+from pipeline.geometry.sdf import SDFGrid
 from pipeline.motion.world import frame_object_vertices
 from pipeline.objects.assets import AssetConfig
-from pipeline.geometry.sdf import SDFGrid
 from pipeline.quality.clip import clip_quality
 from pipeline.store import StageReader
 from tests.native_release import NO_HANDS
