@@ -127,3 +127,19 @@ def test_fits_four_sequences():
             errors.append(((model(x_t, t, mask, cond) - x0) ** 2).mean().item())
     variance = x0.var(dim=0, unbiased=False).mean().item()
     assert max(errors) < 0.3 * variance, (errors, variance)
+
+
+def test_the_shape_code_counts_and_is_never_dropped():
+    x_t, t, mask, cond, seq_cond = _inputs()
+    shape = torch.randn(B, 12, generator=torch.Generator().manual_seed(1))
+    torch.manual_seed(0)
+    model = Denoiser(D, latent=32, cond_dim=C, seq_cond_dim=S, shape_dim=12, max_frames=T).eval()
+    reference = model(x_t, t, mask, cond, seq_cond, shape=shape)
+    assert not torch.allclose(model(x_t, t, mask, cond, seq_cond, shape=shape + 1)[mask], reference[mask])
+    # dropping the text leaves the shape: the dropped output still depends on it
+    drop = torch.ones(B, dtype=torch.bool)
+    dropped = model(x_t, t, mask, cond, seq_cond, drop_cond=drop, shape=shape)
+    torch.testing.assert_close(dropped, model(x_t, t, mask, torch.zeros_like(cond), seq_cond, shape=shape))
+    assert not torch.allclose(dropped, model(x_t, t, mask, cond, seq_cond, drop_cond=drop, shape=torch.zeros_like(shape)))
+    with pytest.raises(ValueError, match="shape_dim=12"):
+        model(x_t, t, mask, cond, seq_cond)
