@@ -17,9 +17,10 @@ Both object terms are taken at every vertex of the hands, never at a sample: con
 the vertices it sees onto the surface, and with a sample the vertices between them sank
 into the object unseen by the penetration term (tests/optim/test_hands.py reproduces it).
 
-Only frames where a hand comes within the release distance of the object are skinned:
-elsewhere c_i = 0 and no hand vertex can penetrate, so those frames feel only the
-smoothness and the prior.
+Each hand is skinned only in the frames where it comes within the release distance of
+the object: elsewhere its c_i = 0 and none of its vertices can penetrate, so those frames
+feel only the smoothness, the hold and the prior. Most captured grasps are one-handed, and
+the idle hand then costs nothing.
 """
 
 from __future__ import annotations
@@ -71,30 +72,29 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
                      scale=ctx.object_scale)
         closest = torch.stack([sd[:, left].amin(1), sd[:, right].amin(1)], dim=1)  # (T,2)
         indicator = contact_indicator(closest.clamp_min(0.0), p.contact_touch_m, p.contact_release_m)
-        active = torch.nonzero((closest <= p.contact_release_m).any(dim=1)).reshape(-1)
-        side_weights = torch.stack([left, right]).to(dtype)  # (2,K)
-        cells = torch.as_tensor(surface.weights, dtype=dtype, device=device)  # 1 on a full hand
-        palm = torch.as_tensor(palm_side(ctx.layer, surface.ids), dtype=dtype, device=device)
-        vertex_indicator = (indicator[active] @ side_weights) * cells * palm  # (A,K): c_i of the vertex's hand
         hold = (1.0 - indicator).repeat_interleave(15, dim=1)[..., None]  # (T,30,1): 1 - c_i per joint
+        palm = palm_side(ctx.layer, surface.ids)
     if limits is not None:
         lower = torch.as_tensor(limits.lower, dtype=dtype, device=device).reshape(30, 3)
         upper = torch.as_tensor(limits.upper, dtype=dtype, device=device).reshape(30, 3)
     pose = torch.nn.Parameter(hand_pose.detach().clone())
-    if active.numel() == 0:
+    n_frames = hand_pose.shape[0]
+    near = [_NearHand(ctx, surface, side, closest[:, hand] <= p.contact_release_m, indicator[:, hand], palm,
+                      body_rotations, transl, object_rotation, object_translation, n_frames)
+            for hand, side in enumerate((surface.left_hand, surface.right_hand))]
+    near = [h for h in near if h.frames.numel()]
+    if not near:
         return pose.detach(), LoopResult(0.0, 0.0, 0, {})
-    obj_s = None if ctx.object_scale is None else ctx.object_scale[active]
-    # the hands are skinned straight into the object's frame (the object is fixed in this step)
-    skinning = HandSkinning(skinner, ctx.betas, body_rotations[active], transl[active],
-                            object_pose=(object_rotation[active], object_translation[active], obj_s)).to(device)
-    size = 1.0 if obj_s is None else obj_s[:, None]  # template-frame distances back to metres
-    scale = active.numel() / hand_pose.shape[0]  # the object terms as means over the whole clip
 
     def objective(ramp: float):
-        sd = ctx.sdf.lookup(skinning(axis_angle_to_matrix(pose[active]))) * size
+        contact, penetration = pose.new_zeros(()), pose.new_zeros(())
+        for h in near:
+            sd = h.signed_distance(ctx, pose)
+            contact = contact + h.share * (h.vertex_indicator * sd.abs()).sum(-1).mean()
+            penetration = penetration + h.share * losses.penetration(sd, h.cells)
         terms = {
-            "contact": p.hand_contact_weight * scale * (vertex_indicator * sd.abs()).sum(-1).mean(),
-            "penetration": p.hand_penetration_weight * scale * losses.penetration(sd, cells),
+            "contact": p.hand_contact_weight * contact,
+            "penetration": p.hand_penetration_weight * penetration,
             "smooth": p.hand_smooth_weight * losses.smoothness(pose),
             "hold": p.hand_hold_weight * (hold * (pose - hand_pose).pow(2)).reshape(pose.shape[0], -1).sum(-1).mean(),
         }
@@ -105,3 +105,30 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
     result = minimise([pose], objective, p.hand_iterations, p.hand_lr, p.divergence_factor, anneal=p.lr_anneal,
                       divergence_floor=p.divergence_floor, eps=p.adam_eps, gradient_scale=hand_pose.shape[0])
     return pose.detach(), result
+
+
+class _NearHand:
+    """One hand in the frames where it is within the release distance of the object: its
+    vertices skinned straight into the object's frame (the object is fixed in this step)."""
+
+    def __init__(self, ctx: ClipContext, surface: SurfaceSample, side: np.ndarray, near: torch.Tensor,
+                 indicator: torch.Tensor, palm: np.ndarray, body_rotations: torch.Tensor, transl: torch.Tensor,
+                 object_rotation: torch.Tensor, object_translation: torch.Tensor, n_frames: int):
+        device, dtype = transl.device, transl.dtype
+        self.frames = torch.nonzero(near).reshape(-1)  # (A,)
+        if not self.frames.numel():
+            return
+        f = self.frames
+        scale = None if ctx.object_scale is None else ctx.object_scale[f]
+        skinner = SubsetSkinner(ctx.layer, surface.ids[side]).to(device)
+        self.skinning = HandSkinning(skinner, ctx.betas, body_rotations[f], transl[f],
+                                     object_pose=(object_rotation[f], object_translation[f], scale)).to(device)
+        self.size = 1.0 if scale is None else scale[:, None]  # template-frame distances back to metres
+        self.cells = torch.as_tensor(surface.weights[side], dtype=dtype, device=device)  # 1 on a full hand
+        palm_side_ = torch.as_tensor(palm[side], dtype=dtype, device=device)
+        self.vertex_indicator = indicator[f, None] * self.cells * palm_side_  # (A,K): c_i of this hand
+        self.share = f.numel() / n_frames  # the object terms as means over the whole clip
+
+    def signed_distance(self, ctx: ClipContext, pose: torch.Tensor) -> torch.Tensor:
+        """(A,K) signed distance of this hand's vertices to the object at hand poses (T,30,3)."""
+        return ctx.sdf.lookup(self.skinning(axis_angle_to_matrix(pose[self.frames]))) * self.size
