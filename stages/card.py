@@ -10,7 +10,15 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from pipeline.body.models import BodyModelError
 from pipeline.render.card import CardConfig, write_card
 from pipeline.store import StageRefused
-from stages.common import FORCE_OPTION, PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    console,
+    elapsed,
+    fail,
+    params_or_exit,
+    stage_dir,
+)
 
 
 def card(
@@ -47,4 +55,4 @@ def card(
     totals = {r["dataset"]: r for r in result["table"] if r["kind"] == "release"}
     console.print(f"card: {totals['InterAct']['clips']} InterAct / {totals['InterAct-X']['clips']} InterAct-X "
                   f"clips, {len(result['samples'])} sample clips{', SYNTHETIC' if result['synthetic'] else ''}"
-                  f" -> {out / 'index.html'}")
+                  f" -> {out / 'index.html'} {elapsed()}")

@@ -13,7 +13,7 @@ from pathlib import Path
 import typer
 from rich.console import Console
 
-from stages.common import PARAMS_OPTION, fail, params_or_exit
+from stages.common import PARAMS_OPTION, fail, params_or_exit, start_clock
 
 DATA, SYNTH, BENCH, TOOLS = "Data stages", "Synthetic fixture build", "Benchmarks", "Tools"
 # command -> (module, attribute, help panel): a function becomes a command, a typer app a
@@ -90,6 +90,7 @@ def params_show(params: Path = PARAMS_OPTION) -> None:
 def build_app(names=COMMANDS) -> typer.Typer:
     """The `interact` app with the subcommands ``names`` of COMMANDS (importing their
     modules) and `params`."""
+    start_clock()
     app = typer.Typer(name="interact", help=HELP, no_args_is_help=True, add_completion=False,
                       pretty_exceptions_enable=False)
     app.add_typer(params_app, name="params")

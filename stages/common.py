@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,6 +21,18 @@ from pipeline.store import OutputDirError, StageReader, StageRefused, check_outp
 from schemas.params import Params, ParamsError, load_params
 
 console = Console(stderr=True, soft_wrap=True)
+_clock = {"started": time.perf_counter()}
+
+
+def start_clock() -> None:
+    """Time the stage from here: the CLI calls it before it imports the stage's module, so the
+    seconds `print_counts` gives include the imports (a stage under DVC is one process)."""
+    _clock["started"] = time.perf_counter()
+
+
+def elapsed() -> str:
+    """``[<seconds> s]`` since `start_clock`: the end of a stage's last line."""
+    return f"[{time.perf_counter() - _clock['started']:.1f} s]"
 
 PARAMS_OPTION = typer.Option(
     Path("params.yaml"), "--params", "-p", help="params.yaml to read (validated before any work)."
@@ -118,7 +131,8 @@ def refusals(*also: type[Exception]) -> Iterator[None]:
 
 
 def print_counts(counts, out: Path | None = None, detail: str = "") -> None:
-    """The line every stage ends with: ``<stage> <source>: N in, K out, R rejected -> <out>``.
+    """The line every stage ends with: ``<stage> <source>: N in, K out, R rejected -> <out>
+    (<detail>) [<seconds> s]``, the seconds since `start_clock` (`elapsed`; .ci/run sums them per stage).
 
     ``counts``: a `StageWriter` or a `StageManifest` (stage, source, n_input, n_sequences,
     n_rejected); ``out`` defaults to the writer's folder; ``detail`` is the stage's own figures.
@@ -126,7 +140,7 @@ def print_counts(counts, out: Path | None = None, detail: str = "") -> None:
     out = out if out is not None else counts.out_dir
     tail = f" ({detail})" if detail else ""
     console.print(f"{counts.stage} {counts.source}: {counts.n_input} in, {counts.n_sequences} out, "
-                  f"{counts.n_rejected} rejected -> {out}{tail}", highlight=False)
+                  f"{counts.n_rejected} rejected -> {out}{tail} {elapsed()}", highlight=False)
 
 
 def note_device(stage: str, device: str) -> None:

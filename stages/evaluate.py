@@ -16,7 +16,7 @@ import typer
 
 from pipeline.store.tables import SchemaVersionError
 from schemas.split import TASKS
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, elapsed, fail, params_or_exit, stage_dir
 
 
 def sentence_embedder():
@@ -75,4 +75,4 @@ def evaluate(
     out.write_text(json.dumps(report, indent=2) + "\n")
     shown = ", ".join(f"{k} {v:.4g}" for k, v in report["metrics"].items())
     console.print(f"evaluate {task}: {report['n_samples']} test samples: {shown}; not computed: "
-                  f"{', '.join(report['not_computed']) or 'none'} -> {out}", highlight=False)
+                  f"{', '.join(report['not_computed']) or 'none'} -> {out} {elapsed()}", highlight=False)

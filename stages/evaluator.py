@@ -17,7 +17,7 @@ import typer
 
 from pipeline.store.tables import SchemaVersionError
 from schemas.bench import EvaluatorParams
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, elapsed, fail, params_or_exit, stage_dir
 
 SCORED = ("R@1", "R@2", "R@3", "batch", "chance", "n_train", "n_test")
 
@@ -97,5 +97,5 @@ def evaluator(
     (out / "scores.json").write_text(json.dumps(report, indent=2) + "\n")
     console.print(f"evaluator: R@1 {scores['R@1']:.3f} R@2 {scores['R@2']:.3f} R@3 {scores['R@3']:.3f} "
                   f"(chance {scores['chance']:.3f}, batch {scores['batch']}), {scores['n_train']} train / "
-                  f"{scores['n_test']} test clips, {epochs} epochs, seed {seed} -> {out}, {log_dir}",
+                  f"{scores['n_test']} test clips, {epochs} epochs, seed {seed} -> {out}, {log_dir} {elapsed()}",
                   highlight=False)

@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 
 from pipeline.optim.hand_limits import hand_limits_from_stages, save_hand_limits
-from stages.common import PARAMS_OPTION, console, fail, params_or_exit, stage_dir
+from stages.common import PARAMS_OPTION, console, elapsed, fail, params_or_exit, stage_dir
 
 
 def hand_limits(
@@ -42,4 +42,4 @@ def hand_limits(
     tmp = path.with_name(f".{path.name}.tmp")
     save_hand_limits(limits, tmp)
     os.replace(tmp, path)  # a killed run leaves the previous file or none, never half of one
-    console.print(f"hand-limits: {limits.n_frames} frames of {', '.join(cfg.sources)} -> {path}")
+    console.print(f"hand-limits: {limits.n_frames} frames of {', '.join(cfg.sources)} -> {path} {elapsed()}")

@@ -13,7 +13,15 @@ from pathlib import Path
 import typer
 
 from pipeline.store.atomic import atomic_dir
-from stages.common import FORCE_OPTION, PARAMS_OPTION, console, fail, params_or_exit, refusals
+from stages.common import (
+    FORCE_OPTION,
+    PARAMS_OPTION,
+    console,
+    elapsed,
+    fail,
+    params_or_exit,
+    refusals,
+)
 
 
 def _require_generator() -> None:
@@ -43,7 +51,7 @@ def synth_bodies(
         written = write_body_models(tmp, seed=params.synth.seed)
     models = [k for k in written if "/" in k]
     sets = [k for k in written if k.startswith("synthetic_")]
-    console.print(f"synth-bodies: {len(models)} SYNTHETIC body models, marker sets {', '.join(sets)} -> {out}")
+    console.print(f"synth-bodies: {len(models)} SYNTHETIC body models, marker sets {', '.join(sets)} -> {out} {elapsed()}")
 
 
 def synth_sources(
@@ -110,7 +118,7 @@ def synth_sources(
                     truth.add_object(n, {"vertices": np.asarray(mesh.vertices, np.float32),
                                          "faces": np.asarray(mesh.faces, np.int64)})
             console.print(f"synth-sources {source}: {len(captured)} SYNTHETIC clips at {fps:g} fps")
-    console.print(f"synth-sources -> {out}")
+    console.print(f"synth-sources -> {out} {elapsed()}")
 
 
 def synth_preview(
