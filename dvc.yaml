@@ -500,3 +500,43 @@ stages:
       - evaluate
     metrics:
       - metrics/ground_truth/${task}.json   # cached, as the evaluator's: `dvc exp show` compares tasks
+
+  train:                         # the generator of the param task: trained, its test split sampled and scored beside the baseline
+    cmd: interact train
+    deps:
+      - ${data_dir}/release/${train.release}
+      - ${train.evaluator}       # the evaluator stage's (text metrics of t2i / a2i)
+      - pipeline/__init__.py
+      - pipeline/bench
+      - pipeline/body/__init__.py
+      - pipeline/body/marker_sets
+      - pipeline/exec
+      - pipeline/features
+      - pipeline/geometry
+      - pipeline/motion/__init__.py
+      - pipeline/motion/canonical.py
+      - pipeline/motion/world.py
+      - pipeline/quality/__init__.py
+      - pipeline/quality/distances.py
+      - pipeline/quality/metrics.py
+      - pipeline/release
+      - pipeline/store
+      - pipeline/text
+      - schemas
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
+      - stages/train.py
+    params:
+      - task
+      - seed
+      - data_dir
+      - train
+    outs:
+      - ${train.out}:
+          persist: true          # checkpoint.pt stays between runs: a killed run resumes, more steps continue
+    metrics:
+      - metrics/${task}.json     # cached, as the evaluator's: `dvc exp show` compares tasks
+    plots:
+      - ${train.log_dir}/plots/metrics:
+          x: step

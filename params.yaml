@@ -213,3 +213,25 @@ evaluator:                         # the text <-> interaction feature extractor 
 evaluate:                          # scoring the test split of the param task (ground-truth stage: the "Ground Truth" row)
   release: InterAct
   checkpoint: data/evaluator/checkpoint.pt   # the evaluator stage's, for the text metrics (t2i, a2i)
+
+train:                             # the generator of the param task: trained, its test split sampled and scored
+  release: InterAct                # trained on its <task> train split, scored on its test split
+  preset: tiny                     # tiny: CPUs, CI (t2i ~40 s of training on the fixture, one thread); paper: MDM's
+                                   # sizes, 600k steps (a GPU job). Each null below takes the preset's value
+  steps: null                      # optimiser steps in all; a rerun with more continues from the checkpoint
+  batch_size: null
+  learning_rate: null
+  latent: null                     # transformer width (p2f's x2 / x3 model sizes)
+  one_stage: false                 # the 1-stage baseline: no eta (contact) group
+  object_weight: null              # null: the paper's 0.9 (t2i, a2i, p2f) / 0.5 (o2h, h2o), relative to the human
+  contact_weight: null
+  sample_steps: null               # DDIM steps when sampling the test split
+  guidance: null                   # classifier-free guidance on the text (t2i, a2i)
+  checkpoint_every: null
+  log_every: null                  # steps between logged losses and progress lines
+  sample_batch_size: 16
+  threads: 1                       # torch CPU threads (0: torch's default); fixed, so a rerun gives the same weights
+  device: cpu                      # cpu | cuda
+  evaluator: data/evaluator/checkpoint.pt   # the evaluator stage's, for the text metrics (t2i, a2i)
+  out: data/generator              # checkpoint.pt (resumed when its settings match), predictions.npz
+  log_dir: metrics/train           # DVCLive: plots/metrics/train/<loss, group>.tsv

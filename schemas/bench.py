@@ -1,5 +1,6 @@
 """params.yaml sections of the benchmark stages: ``evaluator`` (the text <-> interaction
-feature extractor behind the text metrics) and ``evaluate`` (scoring a task's test split)."""
+feature extractor behind the text metrics), ``evaluate`` (scoring a task's test split) and
+``train`` (the generator of the param ``task``, trained, sampled and scored)."""
 
 from __future__ import annotations
 
@@ -41,3 +42,48 @@ class EvaluateParams(_Section):
     """Whose test split of the param ``task`` is scored."""
     checkpoint: Path = Path("data/evaluator/checkpoint.pt")
     """The evaluator checkpoint for the text metrics of t2i / a2i."""
+
+
+class TrainParams(_Section):
+    release: Literal[RELEASE_NAMES] = "InterAct"
+    """Whose train split of the param ``task`` the generator is trained on, and whose test
+    split it is scored on."""
+    preset: Literal["tiny", "paper"] = "tiny"
+    """Sizes and training settings (pipeline/bench/generate/presets.py): tiny (CPUs, CI: 200
+    steps of a 64-wide, 2-layer transformer) or paper (MDM's sizes, 600k steps: a GPU job).
+    The fields below that are null take the preset's value."""
+    steps: int | None = Field(None, ge=1)
+    """Optimiser steps in all (a resumed run trains the steps its checkpoint lacks)."""
+    batch_size: int | None = Field(None, ge=1)
+    """Global batch (split evenly over torchrun's processes)."""
+    learning_rate: float | None = Field(None, gt=0)
+    """Adam's learning rate."""
+    latent: int | None = Field(None, ge=1)
+    """Transformer width (p2f's x2 / x3 baselines: twice / three times the preset's)."""
+    one_stage: bool = False
+    """The 1-stage baseline: no eta (contact) group in the target."""
+    object_weight: float | None = Field(None, ge=0)
+    """x0-loss weight of the object relative to the human (null: the paper's per task)."""
+    contact_weight: float | None = Field(None, ge=0)
+    """x0-loss weight of eta relative to the human (null: the paper's per task)."""
+    sample_steps: int | None = Field(None, ge=2)
+    """DDIM steps when sampling the test split."""
+    guidance: float | None = Field(None, ge=0)
+    """Classifier-free guidance scale on the text (t2i, a2i); 1: none."""
+    checkpoint_every: int | None = Field(None, ge=1)
+    """Steps between checkpoints (a killed run resumes from the last one)."""
+    log_every: int | None = Field(None, ge=1)
+    """Steps between logged losses and progress lines."""
+    sample_batch_size: int = Field(16, ge=1)
+    """Test samples drawn at once."""
+    threads: int = Field(1, ge=0, le=1024)
+    """torch CPU threads (0: torch's default); fixed, so that a rerun gives the same weights."""
+    device: Literal["cpu", "cuda"] = "cpu"
+    """Where the generator trains and samples (cuda: torchrun's LOCAL_RANK device)."""
+    evaluator: Path = Path("data/evaluator/checkpoint.pt")
+    """The evaluator checkpoint behind the text metrics of t2i / a2i."""
+    out: Path = Path("data/generator")
+    """Folder of checkpoint.pt (resumed when its settings match) and predictions.npz (the test
+    split sampled)."""
+    log_dir: Path = Path("metrics/train")
+    """The DVCLive log: plots/metrics/train/loss.tsv and one plot per group (`dvc plots show`)."""

@@ -15,7 +15,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator, model_v
 
 from schemas.agree import SettingsConflict, at_most
 from schemas.annotate import AnnotateParams
-from schemas.bench import EvaluateParams, EvaluatorParams
+from schemas.bench import EvaluateParams, EvaluatorParams, TrainParams
 from schemas.optim import AugmentParams, CorrectParams, FilterParams, HandLimitsParams
 from schemas.section import _Section
 from schemas.split import SplitParams
@@ -179,6 +179,7 @@ class Params(_Section):
     release: ReleaseParams = ReleaseParams()
     evaluator: EvaluatorParams = EvaluatorParams()
     evaluate: EvaluateParams = EvaluateParams()
+    train: TrainParams = TrainParams()
 
     @field_validator("sources")
     @classmethod

@@ -39,6 +39,8 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "card": ("stages.card", "card", DATA),
     "evaluator": ("stages.evaluator", "evaluator", BENCH),
     "evaluate": ("stages.evaluate", "evaluate", BENCH),
+    "train": ("stages.train", "train", BENCH),
+    "sample": ("stages.sample", "sample", BENCH),
     "render": ("stages.render", "render", TOOLS),
     "dag": ("stages.dag_cmd", "app", TOOLS),
 }
