@@ -4,12 +4,14 @@ one condition, written as a one-sample predictions file (pipeline/bench/scoring/
 The condition: t2i ``--text``, a2i ``--action``; o2h, h2o and p2f the object motion, the
 human motion or the past frames of a release clip (``--clip``, ``--start``). Every task also
 takes its object's shape (BPS) and the sample's length from that clip; for t2i / a2i it
-defaults to the first clip of the test split whose object the text names (else the first).
+defaults to the first clip of the test split whose object the text names ("box": boxlarge;
+else the first).
 """
 
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import typer
@@ -19,6 +21,7 @@ from schemas.split import TASKS
 from stages.common import PARAMS_OPTION, console, elapsed, fail, params_or_exit, stage_dir
 
 SPLITS = ("test", "train", "val")
+COMMON_WORDS = ("the", "person", "and", "with", "his", "her", "then")  # never an object's name
 
 
 def sentence_embedder():
@@ -28,6 +31,19 @@ def sentence_embedder():
     return SentenceEncoder()
 
 
+def named_object(clips, text: str) -> int:
+    """The first of ``clips`` whose object name is in ``text`` (else whose name holds a word
+    of it: "box" names boxlarge), else 0."""
+    text = text.lower()
+    words = [w for w in re.findall(r"[a-z]+", text) if len(w) >= 3 and w not in COMMON_WORDS]
+    names = [str(c["object_name"]).lower() for c in clips]
+    for hit in ([i for i, n in enumerate(names) if n in text], [i for i, n in enumerate(names)
+                                                                if any(w in n for w in words)]):
+        if hit:
+            return hit[0]
+    return 0
+
+
 def one_sample(dataset, clip: str | None, start: int | None, text: str | None, action: str | None):
     """A copy of a task dataset holding one sample: the first of ``clip`` (or the one that
     starts at ``start``), its text or action replaced by ``text`` / ``action``. ``clip``
@@ -35,8 +51,7 @@ def one_sample(dataset, clip: str | None, start: int | None, text: str | None, a
     naming what is not there."""
     by_id = {c["seq_id"]: i for i, c in enumerate(dataset.clips)}
     if clip is None:
-        named = [i for i, c in enumerate(dataset.clips) if text and str(c["object_name"]).lower() in text.lower()]
-        index = named[0] if named else 0
+        index = named_object(dataset.clips, text or "")
     elif clip in by_id:
         index = by_id[clip]
     else:

@@ -176,3 +176,10 @@ def test_each_non_null_param_and_option_overrides_the_preset():
     assert stages.train.generator_config(TrainParams(), preset="paper") == PAPER
     with pytest.raises(ValueError, match="latent=30 .expected a multiple of heads=4"):
         stages.train.generator_config(TrainParams(latent=30))
+
+
+def test_the_text_names_the_object_of_the_sample():
+    clips = [{"object_name": "mug"}, {"object_name": "boxlarge"}, {"object_name": "smallbox"}]
+    assert stages.sample.named_object(clips, "A person lifts the box") == 1  # a word of it in the name
+    assert stages.sample.named_object(clips, "A person drinks from the mug, then the box") == 0  # the whole name first
+    assert stages.sample.named_object(clips, "A person waves") == 0
