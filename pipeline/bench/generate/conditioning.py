@@ -17,8 +17,15 @@ The 1-stage baseline is the same with eta left out. The condition (`Condition`):
 - ``shape`` (B, 3P): the object's BPS code (the release's, the same the evaluator reads), in
   every task, never dropped;
 - ``frames`` (B, T, S): per frame, o2h the object group, h2o the human group, p2f the past
-  frames of x (zero on the future frames) and a past flag;
-- ``known``, ``known_mask`` (B, T, D): p2f's past frames of x, for inpainting at sampling.
+  frames of x relative to the last past one (zero on the future frames), a past flag, the
+  last past frame of x itself, and the constant-velocity continuation of the past relative
+  to it (k times the last past step on the k-th future frame, zero on the past ones);
+- ``known``, ``known_mask`` (B, T, D): p2f's past frames of x relative to the last past one,
+  for inpainting at sampling;
+- ``origin`` (B, 1, D): p2f's last past frame of x. p2f's model generates x - origin, the
+  change since the last seen frame (`Condition.relative`; `Condition.absolute` undoes it), so
+  that a model that has learnt nothing continues the past where it ends instead of jumping
+  to the train split's mean pose (a trained model's first future frame was 0.15 m off).
 """
 
 from __future__ import annotations
@@ -110,13 +117,23 @@ def loss_mask(task: str, batch: Batch) -> torch.Tensor:
 @dataclass(frozen=True)
 class Condition:
     """What the denoiser is given beside x_t (the module docstring): text (B, E) or None,
-    shape (B, 3P), frames (B, T, S) or None, known and known_mask (B, T, D) or None."""
+    shape (B, 3P), frames (B, T, S) or None, known and known_mask (B, T, D) or None, origin
+    (B, 1, D) or None."""
 
     text: torch.Tensor | None
     shape: torch.Tensor
     frames: torch.Tensor | None
     known: torch.Tensor | None = None
     known_mask: torch.Tensor | None = None
+    origin: torch.Tensor | None = None
+
+    def relative(self, x: torch.Tensor) -> torch.Tensor:
+        """x (B, T, D) -> what the model generates: x - origin (x itself without an origin)."""
+        return x if self.origin is None else x - self.origin
+
+    def absolute(self, x: torch.Tensor) -> torch.Tensor:
+        """The inverse of `relative`: a generated (B, T, D) -> x."""
+        return x if self.origin is None else x + self.origin
 
     def dims(self) -> dict[str, int | None]:
         """The Denoiser's cond_dim, seq_cond_dim and shape_dim for conditions like this one."""
@@ -128,7 +145,7 @@ class Condition:
         """The condition of some of the batch's samples."""
         pick = lambda x: None if x is None else x[rows]  # noqa: E731
         return Condition(pick(self.text), self.shape[rows], pick(self.frames), pick(self.known),
-                         pick(self.known_mask))
+                         pick(self.known_mask), pick(self.origin))
 
 
 def condition(task: str, batch: Batch, layout: TargetLayout, sentence: torch.Tensor | None = None) -> Condition:
@@ -142,12 +159,20 @@ def condition(task: str, batch: Batch, layout: TargetLayout, sentence: torch.Ten
     shape = batch["bps"].reshape(len(mask), -1).float()
     if sentence is not None and sentence.shape[0] != len(mask):
         raise ValueError(f"{task} condition: {sentence.shape[0]} sentence embeddings for a batch of {len(mask)}")
-    frames = known = known_mask = None
+    frames = known = known_mask = origin = None
     if task in PER_FRAME:
         frames = torch.cat([batch[g] for g in PER_FRAME[task]], dim=-1) * mask[..., None]
     elif task in INPAINT_TASKS:
         past = batch["past"].bool() & mask
+        if not bool(past.any(dim=1).all()):
+            raise ValueError(f"{task} condition: a sample without a valid past frame")
         x = target(batch, layout)
-        known, known_mask = x, past[..., None].expand_as(x)
-        frames = torch.cat([x * past[..., None], past[..., None].to(x.dtype)], dim=-1)
-    return Condition(None if sentence is None else sentence.float(), shape, frames, known, known_mask)
+        rows = torch.arange(len(x), device=x.device)
+        last = past.shape[1] - 1 - past.flip(1).int().argmax(dim=1)  # each sample's last past frame
+        origin = x[rows, last][:, None]
+        velocity = origin[:, 0] - x[rows, (last - 1).clamp(min=0)]  # per frame; 0 with one past frame
+        ahead = (torch.arange(x.shape[1], device=x.device)[None] - last[:, None]).clamp(min=0)
+        known, known_mask = (x - origin) * past[..., None], past[..., None].expand_as(x)
+        frames = torch.cat([known, past[..., None].to(x.dtype), origin.expand_as(x) * mask[..., None],
+                            ahead[..., None] * velocity[:, None] * mask[..., None]], dim=-1)
+    return Condition(None if sentence is None else sentence.float(), shape, frames, known, known_mask, origin)

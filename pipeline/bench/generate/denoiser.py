@@ -36,6 +36,10 @@ class Denoiser(nn.Module):
                                            activation="gelu", batch_first=True)
         self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
         self.output = nn.Linear(latent, n_features)
+        # zero: an untrained model predicts x0 = 0, the train split's mean (p2f: no change since
+        # the last past frame), and training moves it from there rather than from random outputs
+        nn.init.zeros_(self.output.weight)
+        nn.init.zeros_(self.output.bias)
 
     def forward(self, x_t: torch.Tensor, t: torch.Tensor, mask: torch.Tensor, cond: torch.Tensor | None = None,
                 seq_cond: torch.Tensor | None = None, drop_cond: torch.Tensor | None = None,

@@ -86,7 +86,8 @@ def generate(model: Denoiser, run: Mapping[str, Any], dataset: TaskDataset, *, e
                    else denoiser(False))
         inpaint = (cond.known, cond.known_mask) if task in INPAINT_TASKS else None
         generator = torch.Generator(device).manual_seed(seed_of(seed, k))
-        x = sample(denoise, (n, dataset.spec.length, layout.n_features), alphas, steps, generator, inpaint)
+        x = cond.absolute(sample(denoise, (n, dataset.spec.length, layout.n_features), alphas, steps, generator,
+                                 inpaint))
         groups = layout.split(x)
         keep = mask[..., None].cpu().numpy()
         for g in values:

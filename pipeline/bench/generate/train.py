@@ -44,7 +44,7 @@ from pipeline.bench.generate.denoiser import Denoiser
 from pipeline.bench.generate.diffusion import cosine_schedule, q_sample, x0_loss
 from pipeline.bench.generate.presets import GeneratorConfig
 
-CHECKPOINT_FORMAT = 1
+CHECKPOINT_FORMAT = 2  # 2: p2f generates the change since the last past frame (Condition.relative)
 CHECKPOINT = "checkpoint.pt"
 # fields of the config a resumed run may change: they do not change the steps' trajectory
 RESUMABLE_CHANGES = ("steps", "checkpoint_every", "log_every", "sample_steps", "guidance")
@@ -324,8 +324,8 @@ def _train(dataset, config: GeneratorConfig, out_dir: Path, seed: int, embedder:
                                                                                layout.n_features),
                                                                  config.diffusion_steps, config.cond_drop))
         torch.manual_seed(seed_of(seed, step, rank))  # the dropout masks
-        x0 = target(batch, layout)
         cond = condition(task, batch, layout, None if table is None else sentences(table, batch["text"]).to(device))
+        x0 = cond.relative(target(batch, layout))
         pred = trained(q_sample(x0, t, noise, alphas), t, batch["mask"].bool(), cond.text, cond.frames,
                        drop_cond=drop, shape=cond.shape)
         counted = loss_mask(task, batch)

@@ -98,18 +98,28 @@ def test_o2h_and_h2o_are_given_the_other_side_per_frame(task, given):
     assert torch.equal(loss_mask(task, batch), batch["mask"])
 
 
-def test_p2f_knows_its_past_frames():
+def test_p2f_knows_its_past_frames_relative_to_the_last_one():
     batch = _batch()
     layout = target_layout("p2f", WIDTHS)
     x = target(batch, layout)
+    D = layout.n_features
     cond = condition("p2f", batch, layout)
-    assert cond.text is None and torch.equal(cond.known, x)
+    # the model generates x - (the last past frame, frame 1): entry t - 1 in every column here
+    assert torch.equal(cond.origin, x[:, 1:2])
+    relative = cond.relative(x)
+    assert torch.allclose(relative, (torch.arange(T) - 1.0)[None, :, None].expand(B, T, D))
+    assert torch.equal(cond.absolute(relative), x)
+    assert cond.text is None and torch.equal(cond.known[:, :2], relative[:, :2])
     assert cond.known_mask.shape == x.shape
     assert bool(cond.known_mask[:, :2].all()) and not bool(cond.known_mask[:, 2:].any())
-    # per frame: the past frames' x, zero on the future ones, and the past flag
-    assert cond.frames.shape == (B, T, layout.n_features + 1)
-    assert torch.equal(cond.frames[:, :2, :-1], x[:, :2]) and bool((cond.frames[:, 2:] == 0).all())
-    assert torch.equal(cond.frames[..., -1], batch["past"].float())
+    # per frame: the past frames' change, zero on the future ones; the past flag; the last past
+    # frame; the constant-velocity continuation (frame t: (t - 1) x the last step of 1)
+    assert cond.frames.shape == (B, T, 3 * D + 1)
+    past, flag, origin, ahead = cond.frames.split([D, 1, D, D], dim=-1)
+    assert torch.equal(past[:, :2], relative[:, :2]) and bool((past[:, 2:] == 0).all())
+    assert torch.equal(flag[..., 0], batch["past"].float())
+    assert torch.equal(origin[0], x[0, 1:2].expand(T, D)) and bool((origin[1, 3:] == 0).all())  # padding: 0
+    assert torch.allclose(ahead[0], relative[0].clamp(min=0))  # linear motion: the continuation is exact
     # the loss counts the valid future frames only
     assert loss_mask("p2f", batch).tolist() == [[False, False, True, True, True], [False, False, True, False, False]]
     # a 1-stage p2f knows its past motion without eta
@@ -117,6 +127,10 @@ def test_p2f_knows_its_past_frames():
     assert one.known.shape[-1] == layout.n_features - WIDTHS["contact"]
     part = one.rows(slice(1, 2))
     assert isinstance(part, Condition) and torch.equal(part.known, one.known[1:2])
+    assert torch.equal(part.origin, one.origin[1:2])
+    # the other tasks generate x itself
+    o2h = condition("o2h", batch, target_layout("o2h", WIDTHS))
+    assert o2h.origin is None and o2h.relative(x) is x and o2h.absolute(x) is x
 
 
 def test_layout_errors_name_what_was_expected():

@@ -21,16 +21,23 @@ def _inputs(seed: int = 0):
             torch.randn(B, T, S, generator=g))
 
 
+def _trained_like(model: Denoiser) -> Denoiser:
+    """The model with a random output layer (it starts at zero), so that its inputs show."""
+    torch.nn.init.normal_(model.output.weight, std=0.1)
+    return model
+
+
 def _model(**kwargs):
     torch.manual_seed(0)
-    return Denoiser(D, latent=32, layers=2, heads=4, cond_dim=C, seq_cond_dim=S, max_frames=T, **kwargs).eval()
+    return _trained_like(Denoiser(D, latent=32, layers=2, heads=4, cond_dim=C, seq_cond_dim=S, max_frames=T,
+                                  **kwargs)).eval()
 
 
 def test_shape_and_unused_conditions():
     x_t, t, mask, cond, seq_cond = _inputs()
     assert _model()(x_t, t, mask, cond, seq_cond).shape == (B, T, D)
     torch.manual_seed(0)
-    plain = Denoiser(D, latent=32, max_frames=T).eval()
+    plain = _trained_like(Denoiser(D, latent=32, max_frames=T)).eval()
     assert plain(x_t, t, mask).shape == (B, T, D)
     with pytest.raises(ValueError):
         plain(x_t, t, mask, cond)
@@ -94,7 +101,8 @@ def test_same_seed_same_model_other_seed_other():
 
     def run(seed):
         torch.manual_seed(seed)
-        return Denoiser(D, latent=32, cond_dim=C, seq_cond_dim=S, max_frames=T).eval()(x_t, t, mask, cond, seq_cond)
+        model = _trained_like(Denoiser(D, latent=32, cond_dim=C, seq_cond_dim=S, max_frames=T)).eval()
+        return model(x_t, t, mask, cond, seq_cond)
 
     assert torch.equal(run(3), run(3)) and not torch.allclose(run(3), run(4))
 
@@ -133,7 +141,7 @@ def test_the_shape_code_counts_and_is_never_dropped():
     x_t, t, mask, cond, seq_cond = _inputs()
     shape = torch.randn(B, 12, generator=torch.Generator().manual_seed(1))
     torch.manual_seed(0)
-    model = Denoiser(D, latent=32, cond_dim=C, seq_cond_dim=S, shape_dim=12, max_frames=T).eval()
+    model = _trained_like(Denoiser(D, latent=32, cond_dim=C, seq_cond_dim=S, shape_dim=12, max_frames=T)).eval()
     reference = model(x_t, t, mask, cond, seq_cond, shape=shape)
     assert not torch.allclose(model(x_t, t, mask, cond, seq_cond, shape=shape + 1)[mask], reference[mask])
     # dropping the text leaves the shape: the dropped output still depends on it

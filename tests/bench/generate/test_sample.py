@@ -1,6 +1,7 @@
 """Sampling a trained generator on the SYNTHETIC release's test splits: the predictions file
-it writes is read back by the scoring reader and scored; p2f returns its past frames; frames
-past a clip's end are zero; a guidance scale of 0 ignores the text, as guidance must."""
+it writes is read back by the scoring reader and scored; p2f returns its past frames and a
+model that predicts no change continues them from the last one; frames past a clip's end are
+zero; a guidance scale of 0 ignores the text, as guidance must."""
 
 from __future__ import annotations
 
@@ -8,12 +9,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
+import torch.utils.data
 
 from pipeline.bench.data import task_dataset
 from pipeline.bench.data.representation import Normalisation
+from pipeline.bench.generate.conditioning import condition
 from pipeline.bench.generate.presets import GeneratorConfig
 from pipeline.bench.generate.sample import generate, load_generator, sample_split
-from pipeline.bench.generate.train import CHECKPOINT, train_generator
+from pipeline.bench.generate.train import CHECKPOINT, build_denoiser, sample_layout, train_generator
 from pipeline.bench.scoring.predictions import PREDICTED, read_predictions
 from pipeline.bench.scoring.score import prediction_layout, score_predictions
 from tests.text.fakes import BagOfWordsEncoder
@@ -101,6 +105,36 @@ def test_more_sampling_steps_are_a_setting_not_a_retrain(release, checkpoints):
     assert run["config"]["sample_steps"] == 4 and "model" not in run
     test = task_dataset("p2f", release, "test", normalisation=Normalisation.from_dict(run["normalisation"]))
     few, more = (generate(model, run, test, sample_steps=k).groups["human"] for k in (4, 20))
-    assert few.shape == more.shape and np.abs(few[:, 10:] - more[:, 10:]).max() > 1e-4
+    # (3 steps from a zero output layer: the samples differ by little, but they differ)
+    assert few.shape == more.shape and np.abs(few[:, 10:] - more[:, 10:]).max() > 1e-6
     with pytest.raises(ValueError, match="n_sample_steps"):
         generate(model, run, test, sample_steps=SMALL.diffusion_steps + 1)
+
+
+def test_p2f_continues_the_past_from_its_last_frame(release, checkpoints):
+    """A model that predicts no change (its output layer zero, as an untrained one is) holds
+    every future frame at the last past frame, not at the train split's mean pose: p2f's
+    model generates the change since the last seen frame (the future was 0.15 m off at its
+    first frame when it generated the frames themselves)."""
+    model, run = load_generator(checkpoints["p2f"])
+    for p in model.output.parameters():
+        p.data.zero_()
+    test = task_dataset("p2f", release, "test", normalisation=Normalisation.from_dict(run["normalisation"]))
+    predicted = generate(model, run, test)
+    for i in range(len(test)):
+        truth = test.raw_sample(i)[0]
+        for g in PREDICTED["p2f"]:
+            np.testing.assert_allclose(predicted.groups[g][i, 10:], np.broadcast_to(truth[g][9], truth[g][10:].shape),
+                                       atol=1e-4)
+
+
+def test_an_untrained_denoiser_predicts_zero(release):
+    """The output layer starts at zero: x0 = 0, the train mean (p2f: the last past frame)."""
+    dataset = task_dataset("o2h", release, "train")
+    layout = sample_layout(dataset, one_stage=False)
+    batch = torch.utils.data.default_collate([dataset[0]])
+    cond = condition("o2h", batch, layout)
+    model = build_denoiser(SMALL, layout, cond.dims(), dataset.spec.length).eval()
+    x_t = torch.randn(1, dataset.spec.length, layout.n_features)
+    out = model(x_t, torch.tensor([5]), batch["mask"].bool(), cond.text, cond.frames, shape=cond.shape)
+    assert not out.any()
