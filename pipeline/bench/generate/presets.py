@@ -8,7 +8,7 @@ baseline: ``one_stage=True``; p2f's x2 / x3 models: ``latent=1024`` / ``1536``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 # the object's and eta's x0-loss weights relative to the human's, per task: the paper's 0.9
 # for t2i and 0.5 for o2h / h2o; a2i and p2f (not given in the paper) take t2i's
@@ -51,6 +51,9 @@ class GeneratorConfig:
     """Adam's learning rate (constant)."""
     steps: int = 200
     """Optimiser steps."""
+    task_steps: dict[str, int] = field(default_factory=dict)
+    """steps of some tasks, in place of ``steps`` (`steps_for`): tasks of short samples train
+    more steps in the same time."""
     checkpoint_every: int = 50
     """Steps between checkpoints (and one at the end)."""
     log_every: int = 10
@@ -62,12 +65,20 @@ class GeneratorConfig:
                                   "checkpoint_every", "log_every") and getattr(self, f.name) < 1]
         if not 2 <= self.sample_steps <= self.diffusion_steps:
             problems.append(f"sample_steps={self.sample_steps} (expected 2 .. diffusion_steps={self.diffusion_steps})")
+        problems += [f"task_steps[{t!r}]={n}" for t, n in self.task_steps.items() if n < 1]
+        unknown = sorted(set(self.task_steps) - set(PAPER_LOSS_WEIGHTS))
+        if unknown:
+            problems.append(f"task_steps of tasks {unknown} (expected {list(PAPER_LOSS_WEIGHTS)})")
         if self.latent % self.heads:
             problems.append(f"latent={self.latent} (expected a multiple of heads={self.heads})")
         if not (0 <= self.dropout < 1 and 0 <= self.cond_drop <= 1):
             problems.append(f"dropout={self.dropout}, cond_drop={self.cond_drop} (expected [0, 1))")
         if problems:
             raise ValueError(f"GeneratorConfig: {', '.join(problems)}; sizes and step counts must be >= 1")
+
+    def steps_for(self, task: str) -> int:
+        """The optimiser steps of ``task``."""
+        return self.task_steps.get(task, self.steps)
 
     def loss_weights(self, task: str) -> tuple[float, float]:
         """(object, contact) x0-loss weights relative to the human's, for ``task``."""
@@ -81,9 +92,12 @@ class GeneratorConfig:
 # Small enough to train on the fixture release in under a minute on one CPU thread. Measured
 # (train_generator with TINY on data/release/InterAct of the fixture build, one torch thread,
 # the 2-core machine shared with other work, opening the split and torch's first-Adam import
-# included): t2i 41 s (22 clips of 300 frames; the attention over 301 tokens dominates), a2i
-# 32 s, o2h 17 s, h2o 19 s, p2f 13 s; sampling the test split (50 DDIM steps, guided) 2-7 s.
-TINY = GeneratorConfig()
+# included): t2i 30 s (200 steps; 22 clips of 300 frames, the attention over 301 tokens
+# dominates), a2i 35 s, o2h 30 s (400 steps), h2o 42 s (600), p2f 36 s (600); sampling a test
+# split under 1 s (o2h, h2o, p2f) to 5 s (guided t2i). Two DDIM steps: this small, briefly
+# trained model's samples got worse with every step more, on every task (p2f MPMPE 0.096 m at
+# 2 steps, 0.124 at 50; o2h 0.439 / 0.443 at 2 / 10; t2i FID 0.12 / 0.28 at 2 / 50).
+TINY = GeneratorConfig(sample_steps=2, task_steps={"o2h": 400, "h2o": 600, "p2f": 600})
 # The paper's sizes: MDM's backbone (latent 512, 8 layers, 4 heads, feed-forward 1024,
 # dropout 0.1, condition dropped 10 % of the time, 1000 cosine steps, guidance 2.5), the p2f
 # x1 model's latent (512). Batch, learning rate and step count are MDM's training settings

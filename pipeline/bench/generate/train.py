@@ -47,7 +47,7 @@ from pipeline.bench.generate.presets import GeneratorConfig
 CHECKPOINT_FORMAT = 2  # 2: p2f generates the change since the last past frame (Condition.relative)
 CHECKPOINT = "checkpoint.pt"
 # fields of the config a resumed run may change: they do not change the steps' trajectory
-RESUMABLE_CHANGES = ("steps", "checkpoint_every", "log_every", "sample_steps", "guidance")
+RESUMABLE_CHANGES = ("steps", "task_steps", "checkpoint_every", "log_every", "sample_steps", "guidance")
 Log = Callable[[int, Mapping[str, float]], None]
 
 
@@ -248,7 +248,7 @@ def train_generator(dataset, config: GeneratorConfig, out_dir: str | os.PathLike
                     embedder: TextEmbedder | None = None, log: Log | None = None,
                     device: str | torch.device | None = None, workers: int = 0) -> TrainResult:
     """Train a Denoiser on a task dataset's samples (`pipeline.bench.data.task_dataset` of the
-    train split, normalised) for ``config.steps`` steps, writing ``out_dir``/checkpoint.pt every
+    train split, normalised) for ``config.steps_for(task)`` steps, writing ``out_dir``/checkpoint.pt every
     ``config.checkpoint_every`` steps and at the end; resume from that file where it is there.
 
     ``embedder`` encodes the texts of t2i / a2i. ``log(step, {"loss", <group>: x0 loss})`` every
@@ -303,10 +303,11 @@ def _train(dataset, config: GeneratorConfig, out_dir: Path, seed: int, embedder:
                 log(int(entry["step"]), {k: v for k, v in entry.items() if k != "step"})
     trained = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
     alphas = cosine_schedule(config.diffusion_steps).to(device)
+    n_steps = config.steps_for(task)
     slices = layout.slices
     weights = group_weights(layout, *config.loss_weights(task))
     loader = torch.utils.data.DataLoader(
-        _EpochItems(dataset), batch_sampler=_StepBatches(len(dataset), config.batch_size, seed, start, config.steps, rank,
+        _EpochItems(dataset), batch_sampler=_StepBatches(len(dataset), config.batch_size, seed, start, n_steps, rank,
                                                          world), num_workers=workers)
     rows = slice(rank * config.batch_size // world, (rank + 1) * config.batch_size // world)
 
@@ -339,17 +340,17 @@ def _train(dataset, config: GeneratorConfig, out_dir: Path, seed: int, embedder:
         (total * share * world).backward()
         optimiser.step()
         done = step + 1
-        if done % config.log_every == 0 or done == config.steps:
+        if done % config.log_every == 0 or done == n_steps:
             figures = _all_sum(torch.stack([total.detach(), *(p.detach() for p in parts.values())]) * share, world)
             entry = {"step": done, "loss": float(figures[0]),
                      **{g: float(v) for g, v in zip(parts, figures[1:].tolist(), strict=True)}}
             history.append(entry)
             if log is not None:
                 log(done, {k: v for k, v in entry.items() if k != "step"})
-        if done % config.checkpoint_every == 0 or done == config.steps:
+        if done % config.checkpoint_every == 0 or done == n_steps:
             checkpoint(done)
     return TrainResult({k: v.detach().cpu() for k, v in model.state_dict().items()}, history,
-                       max(start, config.steps), resumed_from)
+                       max(start, n_steps), resumed_from)
 
 
 # -- logging -----------------------------------------------------------------------------------

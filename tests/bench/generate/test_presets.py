@@ -38,3 +38,13 @@ def test_settings_that_cannot_run_are_refused():
         GeneratorConfig(dropout=1.0)
     with pytest.raises(ValueError, match="task 'dance'"):
         TINY.loss_weights("dance")
+
+
+def test_some_tasks_train_their_own_step_counts():
+    config = GeneratorConfig(steps=200, task_steps={"p2f": 600})
+    assert (config.steps_for("p2f"), config.steps_for("t2i")) == (600, 200)
+    assert GeneratorConfig(**asdict(config)) == config  # what a checkpoint stores rebuilds it
+    with pytest.raises(ValueError, match=r"task_steps\['o2h'\]=0"):
+        GeneratorConfig(task_steps={"o2h": 0})
+    with pytest.raises(ValueError, match=r"tasks \['dance'\]"):
+        GeneratorConfig(task_steps={"dance": 5})

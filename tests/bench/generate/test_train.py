@@ -113,6 +113,9 @@ def test_a_checkpoint_of_another_run_is_refused_and_more_steps_resume(p2f, tmp_p
         train_generator(p2f, replace(config, one_stage=True), tmp_path)
     longer = train_generator(p2f, replace(config, steps=3), tmp_path)
     assert longer.resumed_from == 2 and longer.steps == 3 and [h["step"] for h in longer.history] == [1, 2, 3]
+    # the task's own step count is the one trained; another task's is no concern of this run
+    own = train_generator(p2f, replace(config, steps=3, task_steps={"p2f": 4, "t2i": 1}), tmp_path)
+    assert own.resumed_from == 3 and own.steps == 4 and [h["step"] for h in own.history] == [1, 2, 3, 4]
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / CHECKPOINT).write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match="cannot read it as a generator checkpoint"):
