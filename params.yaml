@@ -218,7 +218,8 @@ train:                             # the generator of the param task: trained, i
   release: InterAct                # trained on its <task> train split, scored on its test split
   preset: tiny                     # tiny: CPUs, CI (t2i ~40 s of training on the fixture, one thread); paper: MDM's
                                    # sizes, 600k steps (a GPU job). Each null below takes the preset's value
-  steps: null                      # optimiser steps in all; a rerun with more continues from the checkpoint
+  steps: null                      # optimiser steps (null: the preset's; tiny: 200, o2h 400, h2o / p2f 600), for
+                                   # every task when set; a rerun with more continues from the checkpoint
   batch_size: null
   learning_rate: null
   latent: null                     # transformer width (p2f's x2 / x3 model sizes)

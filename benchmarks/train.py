@@ -33,7 +33,7 @@ from pipeline.bench.scoring.score import TEXT_TASKS
 def timed_training(dataset, config, steps: int, seed: int, embedder) -> tuple[float, Path]:
     """(seconds, checkpoint) of a fresh run of ``steps`` steps."""
     out = Path(tempfile.mkdtemp(prefix="bench-train-"))
-    config = replace(config, steps=steps, checkpoint_every=steps, log_every=steps)
+    config = replace(config, steps=steps, task_steps={}, checkpoint_every=steps, log_every=steps)
     started = time.perf_counter()
     train_generator(dataset, config, out, seed=seed, embedder=embedder)
     return time.perf_counter() - started, out / CHECKPOINT

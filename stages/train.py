@@ -53,8 +53,10 @@ def generator_config(params: TrainParams, **overrides):
     from pipeline.bench.generate.presets import PRESETS
 
     given = {k: overrides[k] if overrides.get(k) is not None else getattr(params, k) for k in CONFIG_FIELDS}
-    return replace(PRESETS[overrides.get("preset") or params.preset], **{k: v for k, v in given.items()
-                                                                          if v is not None})
+    chosen = {k: v for k, v in given.items() if v is not None}
+    if "steps" in chosen:  # a step count asked for holds for every task, over the preset's per-task counts
+        chosen["task_steps"] = {}
+    return replace(PRESETS[overrides.get("preset") or params.preset], **chosen)
 
 
 def finite(figures: dict[str, float], not_computed: dict[str, str]) -> dict[str, float]:

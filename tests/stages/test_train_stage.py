@@ -173,6 +173,10 @@ def test_each_non_null_param_and_option_overrides_the_preset():
     config = stages.train.generator_config(TrainParams(steps=7, latent=96, one_stage=True), steps=9, guidance=1.0)
     assert (config.steps, config.latent, config.one_stage, config.guidance, config.layers) == (9, 96, True, 1.0,
                                                                                                 TINY.layers)
+    # a step count asked for holds for every task, the preset's per-task ones too (tiny trains p2f longer)
+    assert TINY.steps_for("p2f") != TINY.steps
+    assert {t: config.steps_for(t) for t in ("t2i", "o2h", "h2o", "p2f")} == dict.fromkeys(("t2i", "o2h", "h2o", "p2f"), 9)
+    assert stages.train.generator_config(TrainParams()).steps_for("p2f") == TINY.steps_for("p2f")
     assert stages.train.generator_config(TrainParams(), preset="paper") == PAPER
     with pytest.raises(ValueError, match="latent=30 .expected a multiple of heads=4"):
         stages.train.generator_config(TrainParams(latent=30))
