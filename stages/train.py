@@ -163,7 +163,7 @@ def train(
         done_before = _steps_done(checkpoint, load_checkpoint)
         console.print(f"train {task}: {preset or tr.preset} ({config.latent} wide, {config.layers} layers"
                       f"{', 1-stage' if config.one_stage else ''}) on {release} ({len(dataset)} train samples), "
-                      f"{config.steps} steps of batch {config.batch_size}, seed {seed}"
+                      f"{config.steps_for(task)} steps of batch {config.batch_size}, seed {seed}"
                       + (f"; resuming from step {done_before}" if done_before else ""), highlight=False)
         clock = [time.perf_counter()]
         with dvclive_log(log_dir) as live:
@@ -172,7 +172,7 @@ def train(
                 live(step, figures)
                 if step > (done_before or 0) and rank == 0:
                     now = time.perf_counter()
-                    console.print(f"train {task}: step {step}/{config.steps}: loss {figures['loss']:.4f} "
+                    console.print(f"train {task}: step {step}/{config.steps_for(task)}: loss {figures['loss']:.4f} "
                                   f"({now - clock[0]:.1f} s)", highlight=False)
                     clock[0] = now
 
