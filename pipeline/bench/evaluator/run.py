@@ -21,6 +21,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
+from pipeline.bench.checkpoint import CheckpointError, read_checkpoint
 from pipeline.bench.data.datasets import T2IDataset
 from pipeline.bench.data.representation import Normalisation
 from pipeline.bench.evaluator.features import GROUPS, training_item
@@ -33,10 +34,6 @@ CHECKPOINT_FORMAT = 2  # 2: inputs carry the train split's normalisation and the
 
 class TextEmbedder(Protocol):
     def encode(self, texts: Sequence[str]) -> np.ndarray: ...
-
-
-class CheckpointError(ValueError):
-    """A checkpoint file that is missing, unreadable or made for other inputs."""
 
 
 def release_items(release_dir: str | os.PathLike, split: str, embedder: TextEmbedder,
@@ -94,16 +91,7 @@ def load_checkpoint(path: str | os.PathLike, expected: Mapping[str, Any]) -> tup
     """(the Evaluator of a checkpoint, its ``inputs``), checked against ``expected``: any of
     ``representation``, ``marker_set`` (names), ``n_markers``, ``feature_dim`` (the input width) and ``config`` (an
     EvaluatorConfig). Raises CheckpointError naming the file and the field that differs."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no checkpoint here; train one with `interact evaluator`")
-    try:
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises pickle, zip and runtime errors alike
-        raise CheckpointError(f"{path}: cannot read it as an evaluator checkpoint ({err})") from None
-    if not isinstance(saved, dict) or saved.get("format") != CHECKPOINT_FORMAT:
-        found = saved.get("format") if isinstance(saved, dict) else type(saved).__name__
-        raise CheckpointError(f"{path}: checkpoint format {found!r}; expected {CHECKPOINT_FORMAT}")
+    saved = read_checkpoint(path, "an evaluator", CHECKPOINT_FORMAT, "train one with `interact evaluator`")
     config, inputs = saved["config"], saved["inputs"]
     found = {"representation": inputs.get("representation"), "marker_set": inputs.get("marker_set"),
              "n_markers": inputs.get("n_markers"), "feature_dim": config.get("feature_dim"),

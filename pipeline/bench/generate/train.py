@@ -24,13 +24,15 @@ import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import torch
 import torch.distributed as dist
 import torch.utils.data
 
+from pipeline.bench.checkpoint import CheckpointError, read_checkpoint
+from pipeline.bench.evaluator.run import TextEmbedder
 from pipeline.bench.generate.conditioning import (
     TEXT_TASKS,
     TargetLayout,
@@ -49,14 +51,6 @@ CHECKPOINT = "checkpoint.pt"
 # fields of the config a resumed run may change: they do not change the steps' trajectory
 RESUMABLE_CHANGES = ("steps", "task_steps", "checkpoint_every", "log_every", "sample_steps", "guidance")
 Log = Callable[[int, Mapping[str, float]], None]
-
-
-class TextEmbedder(Protocol):
-    def encode(self, texts: Sequence[str]) -> np.ndarray: ...
-
-
-class CheckpointError(ValueError):
-    """A generator checkpoint that is missing, unreadable or made for another run."""
 
 
 @dataclass(frozen=True)
@@ -217,17 +211,7 @@ def save_checkpoint(path: str | os.PathLike, checkpoint: Mapping[str, Any]) -> N
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     """The checkpoint dict of ``path`` on the CPU; CheckpointError naming the file and what was expected."""
-    path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no generator checkpoint here; train one (pipeline.bench.generate.train)")
-    try:
-        saved = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # torch raises pickle, zip and runtime errors alike
-        raise CheckpointError(f"{path}: cannot read it as a generator checkpoint ({err})") from None
-    found = saved.get("format") if isinstance(saved, dict) else type(saved).__name__
-    if found != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{path}: field 'format' is {found!r}; expected {CHECKPOINT_FORMAT}")
-    return saved
+    return read_checkpoint(path, "a generator", CHECKPOINT_FORMAT, "train one with `interact train`")
 
 
 def _check_resumable(path: Path, saved: Mapping[str, Any], expected: Mapping[str, Any]) -> None:
