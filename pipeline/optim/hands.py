@@ -79,10 +79,10 @@ def hand_correction(ctx: ClipContext, hand_pose: torch.Tensor, body_rotations: t
         upper = torch.as_tensor(limits.upper, dtype=dtype, device=device).reshape(30, 3)
     pose = torch.nn.Parameter(hand_pose.detach().clone())
     n_frames = hand_pose.shape[0]
-    near = [_NearHand(ctx, surface, side, closest[:, hand] <= p.contact_release_m, indicator[:, hand], palm,
-                      body_rotations, transl, object_rotation, object_translation, n_frames)
-            for hand, side in enumerate((surface.left_hand, surface.right_hand))]
-    near = [h for h in near if h.frames.numel()]
+    near = [_NearHand(ctx, surface, side, frames, indicator[:, hand], palm, body_rotations, transl,
+                      object_rotation, object_translation, n_frames)
+            for hand, side in enumerate((surface.left_hand, surface.right_hand))
+            if (frames := torch.nonzero(closest[:, hand] <= p.contact_release_m).reshape(-1)).numel()]
     if not near:
         return pose.detach(), LoopResult(0.0, 0.0, 0, {})
 
@@ -111,14 +111,12 @@ class _NearHand:
     """One hand in the frames where it is within the release distance of the object: its
     vertices skinned straight into the object's frame (the object is fixed in this step)."""
 
-    def __init__(self, ctx: ClipContext, surface: SurfaceSample, side: np.ndarray, near: torch.Tensor,
+    def __init__(self, ctx: ClipContext, surface: SurfaceSample, side: np.ndarray, frames: torch.Tensor,
                  indicator: torch.Tensor, palm: np.ndarray, body_rotations: torch.Tensor, transl: torch.Tensor,
                  object_rotation: torch.Tensor, object_translation: torch.Tensor, n_frames: int):
+        """``side`` (K,) bool: this hand's vertices of ``surface``; ``frames`` (A,) where it is near."""
         device, dtype = transl.device, transl.dtype
-        self.frames = torch.nonzero(near).reshape(-1)  # (A,)
-        if not self.frames.numel():
-            return
-        f = self.frames
+        self.frames = f = frames
         scale = None if ctx.object_scale is None else ctx.object_scale[f]
         skinner = SubsetSkinner(ctx.layer, surface.ids[side]).to(device)
         self.skinning = HandSkinning(skinner, ctx.betas, body_rotations[f], transl[f],
