@@ -10,13 +10,14 @@ no skinned-mesh format carries them).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
 from smplx.joint_names import JOINT_NAMES, SMPLH_JOINT_NAMES
 
 from pipeline.body.skinning import SubsetSkinner, full_pose
+from pipeline.motion.world import transform_sequence
 from pipeline.render.scene import POSE_ARRAYS, clip_layer_of
 from pipeline.store import StageReader
 from schemas.shards import OBJECT_SCALE
@@ -68,6 +69,7 @@ class ExportClip:
     motion: ClipMotion
     object: ObjectMotion | None
     synthetic: bool              # from a SYNTHETIC build: say so in what is written
+    frames: dict[str, np.ndarray]  # the contract pose arrays (T, ...) the motions came from
 
 
 def body_rig(layer, betas: np.ndarray, gender: str) -> BodyRig:
@@ -107,5 +109,16 @@ def read_clip(reader: StageReader, seq_id: str, body_models_root) -> ExportClip:
                            rotation=frames["object/rotation"], translation=frames["object/translation"],
                            scale=frames.get(OBJECT_SCALE))
     return ExportClip(seq_id=seq_id, rig=rig, motion=clip_motion(frames, rig, float(row["fps"]), betas),
-                      object=obj, synthetic=reader.synthetic)
+                      object=obj, synthetic=reader.synthetic, frames=frames)
+
+
+def change_world(clip: ExportClip, rotation: np.ndarray) -> ExportClip:
+    """``clip`` in the world ``x' = R x`` (R (3,3); e.g. to a z-up tool's frame): the rig is
+    the same (rest pose in model space), the root and the object move."""
+    frames = transform_sequence(clip.frames, rotation, np.zeros(3), clip.rig.rest_joints[0])
+    obj = clip.object
+    if obj is not None:
+        obj = replace(obj, rotation=frames["object/rotation"], translation=frames["object/translation"])
+    return replace(clip, frames=frames, object=obj,
+                   motion=clip_motion(frames, clip.rig, clip.motion.fps, clip.motion.betas))
 
