@@ -87,7 +87,7 @@ def augment(
     note_device("augment", params.augment.device)
     with refusals(FileNotFoundError, StageFailed):
         writer, index = run_clip_stage(params, "augment", source, src, out, augment_worker, params.augment,
-                                       executor_from(params), force)
+                                       executor_from(params, params.augment.device), force)
     augmented = [r for r in index if r.get("origin") == "augmented"]
     status = Counter(r["augment_status"] for r in augmented)
     report = {"source": source, "synthetic": params.synthetic, "captured": len(index) - len(augmented),

@@ -62,11 +62,14 @@ def fail(message: str, code: int = 1) -> NoReturn:
     raise typer.Exit(code)
 
 
-def executor_from(params: Params) -> Executor:
+def executor_from(params: Params, device: str = "cpu") -> Executor:
+    """The executor of params.executor; on Ray each task asks for a GPU when the stage's
+    ``device`` is cuda."""
     ex = params.executor
     threads = max(params.correct.threads or 1, params.augment.threads or 1)  # torch threads per worker
     try:
-        return make_executor(ex.kind, ex.workers, ex.progress, ex.address, ex.start_method, threads)
+        return make_executor(ex.kind, ex.workers, ex.progress, ex.address, ex.start_method, threads,
+                             gpus_per_task=1.0 if device == "cuda" else 0.0)
     except ExecutorUnavailable as err:  # e.g. kind ray without ray installed: a set-up error
         fail(str(err))
 

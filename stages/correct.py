@@ -74,7 +74,7 @@ def correct(
     note_device("correct", params.correct.device)
     with refusals(FileNotFoundError, StageFailed):
         writer, index = run_clip_stage(params, "correct", source, src, out, correct_worker, params.correct.for_source(source),
-                                       executor_from(params), force)
+                                       executor_from(params, params.correct.device), force)
     status = Counter(r["correct_status"] for r in index)
     frames = [r["n_frames"] for r in index]
     report = {"source": source, "synthetic": params.synthetic, "clips": writer.n_sequences,

@@ -183,10 +183,43 @@ class ExecutorUnavailable(RuntimeError):
     """The executor that params ask for cannot run here (e.g. ray is not installed)."""
 
 
-class RayExecutor(Executor):
-    """Ray tasks, for clusters (``pip install ray``; ``address`` of a running cluster or local)."""
+def ray_init_args(address: str | None, num_cpus: int) -> dict[str, Any]:
+    """The `ray.init` arguments for ``executor.address``: None (or ``local``) starts a local
+    Ray of ``num_cpus`` CPUs; any other address (``auto``: the cluster this machine runs,
+    else ``host:port`` / ``ray://host:port``) joins a running cluster, which has its own
+    CPUs (Ray refuses ``num_cpus`` when joining)."""
+    common = {"include_dashboard": False, "log_to_driver": False}
+    if address in (None, "local"):
+        return {**common, "num_cpus": num_cpus}
+    return {**common, "address": address}
 
-    def __init__(self, address: str | None = None, num_cpus: int | None = None, progress: bool = True):
+
+def ray_task_options(gpus_per_task: float, cluster_gpus: float) -> dict[str, float]:
+    """Resources each Ray task asks for: one CPU, and ``gpus_per_task`` GPUs where the
+    cluster has any (a task asking for a GPU on a cluster without one never starts; the stage
+    then runs on the CPU, as `stages.common.note_device` says)."""
+    options = {"num_cpus": 1}
+    if gpus_per_task > 0 and cluster_gpus > 0:
+        options["num_gpus"] = min(gpus_per_task, cluster_gpus)
+    return options
+
+
+def _ray_call(fn: Callable, item: Any) -> Outcome:
+    """`_call` in a Ray task, with the task's torch on one thread, as in a forked pool worker
+    (the same float reductions in the same order, so the same bytes as the local executor)."""
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+    return _call(fn, item)
+
+
+class RayExecutor(Executor):
+    """Ray tasks, one CPU each (``pip install -e '.[ray]'``). ``address``: see `ray_init_args`;
+    ``gpus_per_task`` > 0 when the stage's device is cuda (`ray_task_options`). A Ray this
+    executor started is shut down by `close`; one that was running already is left alone."""
+
+    def __init__(self, address: str | None = None, num_cpus: int = 2, progress: bool = True,
+                 gpus_per_task: float = 0.0):
         try:
             import ray
         except ImportError:
@@ -196,34 +229,52 @@ class RayExecutor(Executor):
                 "executor.kind: process in params.yaml"
             ) from None
         self.ray, self.progress = ray, progress
-        if not ray.is_initialized():
-            ray.init(address=address, num_cpus=num_cpus, include_dashboard=False,
-                     log_to_driver=False)
+        self.started = not ray.is_initialized()
+        if self.started:
+            try:
+                ray.init(**ray_init_args(address, num_cpus))
+            except (ConnectionError, RuntimeError) as err:
+                raise ExecutorUnavailable(f"executor.address={address!r}: cannot start or join Ray: {err}") from None
+        gpus = ray.cluster_resources().get("GPU", 0.0)
+        self.options = ray_task_options(gpus_per_task, gpus)
 
     def map(self, fn: Callable, items: Sequence, desc: str = "working") -> Iterator[Outcome]:
-        remote = self.ray.remote(_call)
-        refs = [remote.remote(fn, item) for item in items]
+        remote = self.ray.remote(_ray_call).options(**self.options)
+        fn_ref = self.ray.put(fn)  # shipped once, not once per task
+        refs = [remote.remote(fn_ref, item) for item in items]
         bar = self._bar(len(items), desc)
+        done = 0
         try:
-            for ref in refs:
-                yield self.ray.get(ref)
+            for item, ref in zip(items, refs, strict=True):
+                try:
+                    outcome = self.ray.get(ref)
+                except self.ray.exceptions.RayError as err:  # the worker died (e.g. out of memory)
+                    outcome = Outcome(item, error=err, traceback=str(err))
+                done += 1
+                yield outcome
                 if bar:
                     bar.advance()
         finally:
             if bar:
                 bar.stop()
+            for ref in refs[done:]:  # a stage that stopped early (on_error: fail) leaves no task running
+                self.ray.cancel(ref, force=True)
 
     def close(self) -> None:
-        self.ray.shutdown()
+        if self.started and self.ray.is_initialized():
+            self.ray.shutdown()
 
 
 def make_executor(kind: str = "process", workers: int = 2, progress: bool = True,
-                  address: str | None = None, start_method: str = "auto", worker_threads: int = 1) -> Executor:
+                  address: str | None = None, start_method: str = "auto", worker_threads: int = 1,
+                  gpus_per_task: float = 0.0) -> Executor:
+    """The executor of ``executor.kind``; ``gpus_per_task`` counts only on Ray (a local
+    pool's workers see the machine's GPUs as they are)."""
     if kind == "serial":
         return SerialExecutor(progress)
     if kind == "process":
         return ProcessExecutor(workers, progress, start_method, worker_threads)
     if kind == "ray":
-        return RayExecutor(address, workers, progress)
+        return RayExecutor(address, workers, progress, gpus_per_task)
     raise ValueError(f"executor.kind={kind!r}: expected one of serial, process, ray")
 

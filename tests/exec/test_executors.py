@@ -136,3 +136,22 @@ def test_forked_workers_use_torch_after_the_stage_process_has(tmp_path):
     res = subprocess.run([sys.executable, "-c", OPENMP_SCRIPT, "auto"], capture_output=True, text=True, timeout=120,
                          cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)})
     assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr[-2000:]
+
+
+def test_ray_starts_a_local_cluster_or_joins_one():
+    from pipeline.exec.executors import ray_init_args
+
+    assert ray_init_args(None, 2)["num_cpus"] == 2 and "address" not in ray_init_args(None, 2)
+    assert ray_init_args("local", 3)["num_cpus"] == 3
+    for address in ("auto", "10.0.0.5:6379", "ray://head:10001"):
+        args = ray_init_args(address, 2)
+        assert args["address"] == address and "num_cpus" not in args  # a joined cluster has its own CPUs
+
+
+def test_ray_tasks_ask_for_a_gpu_only_where_the_cluster_has_one():
+    from pipeline.exec.executors import ray_task_options
+
+    assert ray_task_options(1.0, 8.0) == {"num_cpus": 1, "num_gpus": 1.0}
+    assert ray_task_options(0.0, 8.0) == {"num_cpus": 1}
+    assert ray_task_options(1.0, 0.0) == {"num_cpus": 1}  # would never be scheduled: run on the CPU
+    assert ray_task_options(0.5, 8.0)["num_gpus"] == 0.5
