@@ -29,7 +29,7 @@ def _gains() -> dict[str, Gain]:
 
 
 class SceneParams(_Section):
-    timestep: float = Field(1 / 450, gt=0, le=1 / 30)
+    timestep: float = Field(1 / 300, gt=0, le=1 / 30)
     """Simulation step (s); a control step (1/30 s, the release's rate) is a whole number of them."""
     body_density: float = Field(1000.0, gt=0)
     """Humanoid geoms' density (kg/m^3): their masses follow from their volumes."""
@@ -54,11 +54,14 @@ class SceneParams(_Section):
 
 
 class MPCParams(_Section):
-    samples: int = Field(32, ge=1, le=4096)
+    samples: int = Field(24, ge=1, le=4096)
     """Rollouts per control step (the nominal plan is always one of them)."""
-    horizon: int = Field(4, ge=1, le=60)
+    horizon: int = Field(10, ge=1, le=60)
     """Control steps looked ahead (1/30 s each)."""
-    noise: float = Field(0.15, gt=0)
+    knots: int = Field(2, ge=1, le=60)
+    """Perturbations are drawn at this many points of the horizon and linear between them
+    (fewer: smoother, lower-dimensional search)."""
+    noise: float = Field(0.05, gt=0)
     """Standard deviation (rad) of the PD-target perturbations sampled."""
     threads: int = Field(2, ge=1, le=256)
     """C threads of mujoco.rollout."""
