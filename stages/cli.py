@@ -42,6 +42,7 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "train": ("stages.train", "train", BENCH),
     "sample": ("stages.sample", "sample", BENCH),
     "render": ("stages.render", "render", TOOLS),
+    "export": ("stages.export", "app", TOOLS),
     "dag": ("stages.dag_cmd", "app", TOOLS),
 }
 

@@ -1,5 +1,6 @@
 """A small SYNTHETIC release folder written by the tests: random poses on the synthetic body
-models, one SMPL-X and one SMPL-H clip, a box whose size changes over the clip."""
+models, one SMPL-X clip with a box whose size changes over the clip, one SMPL-H clip with the box
+at its size."""
 
 from __future__ import annotations
 
@@ -39,7 +40,10 @@ def write_release(folder: Path, seed: int = 0) -> Path:
                        text=[f"a person moves the box ({seq_id})"], action="Lift")
             betas = np.zeros(16, np.float32)
             betas[:10] = rng.normal(0.0, 1.0, 10)
-            w.add_sequence(row, random_pose_frames(n, rng), {"betas": betas})
+            frames = random_pose_frames(n, rng)
+            if family == "smplh":  # one object of constant size (the official layout holds no scale)
+                frames["object/scale"][:] = 1.0
+            w.add_sequence(row, frames, {"betas": betas})
             w.n_input += 1
         w.add_object("box", {"vertices": (box.vertices - box.vertices.mean(0)).astype(np.float32),
                              "faces": np.asarray(box.faces, np.int64)})
