@@ -10,12 +10,16 @@ Refused before any work: an input written for another source, an output folder t
 may not replace (`pipeline.store.output`). A damaged input shard stops the stage whatever
 ``on_error`` says (it is not a bad item: rebuild the shard); a stage whose every input
 item is rejected commits nothing (`NothingWritten`).
+
+Resumable (`pipeline.exec.resume`): each sequence's result is checkpointed as it arrives;
+a rerun after a kill loads the finished sequences and runs only the rest, and writes the
+same bytes as an uninterrupted run (results are written in input order either way).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -23,12 +27,15 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+from rich.console import Console
 
-from pipeline.exec.executors import Executor, SerialExecutor
+from pipeline.exec.executors import Executor, Outcome, SerialExecutor
+from pipeline.exec.resume import Checkpoints, resume_dir, run_fingerprint
 from pipeline.store import StageReader, StageWriter
 from pipeline.store.errors import NothingWritten, StageRefused
 
 FRAME_COLUMNS = ("frame_start", "frame_stop")
+_console = Console(stderr=True, soft_wrap=True)
 
 
 @dataclass(frozen=True)
@@ -81,15 +88,18 @@ def run_sequence_stage(
     skip: dict[str, str] | None = None,
     tables: dict[str, pa.Table] | None = None,
     force: bool = False,
+    resume: bool = True,
 ) -> StageWriter:
     """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
 
     Objects and non-sequence statics (e.g. v_template/<subject>) are carried over unless
     ``objects`` replaces them. Sequences in ``skip`` (seq_id -> reason) are rejected without
     running; ``tables`` (file name -> Parquet table) are written beside the shards; ``force``
-    lets the stage replace another stage's output folder. Returns the (closed) writer, whose
-    counts reconcile: every input sequence is in the output (possibly as several clips) or in
-    rejects.
+    lets the stage replace another stage's output folder; ``resume``: checkpoint each
+    sequence's result in the stage's working folder (`pipeline.exec.resume.resume_dir`) and
+    take those of an earlier, killed run with the same fingerprint (the folder is removed
+    once the output is committed). Returns the (closed) writer, whose counts reconcile:
+    every input sequence is in the output (possibly as several clips) or in rejects.
     """
     reader = StageReader(in_dir, source=source)
     reader.check_shards()
@@ -107,7 +117,9 @@ def run_sequence_stage(
         writer.n_input = len(tasks) + len(skip)
         for sid, reason in sorted(skip.items()):
             writer.reject(sid, reason)
-        for outcome in executor.map(worker, tasks, f"{stage} {source}"):
+        checkpoints = Checkpoints(resume_dir(out_dir), run_fingerprint(stage, source, in_dir, worker, config)) \
+            if resume else None
+        for outcome in _outcomes(worker, tasks, executor, checkpoints, f"{stage} {source}"):
             sid = outcome.item.seq_id
             if not outcome.ok:
                 if isinstance(outcome.error, StageRefused):  # e.g. a damaged input shard
@@ -129,7 +141,35 @@ def run_sequence_stage(
             writer.add_table(filename, table)
         for key, value in sorted(shared.items()):
             writer.add_static(key, value)
+    if checkpoints is not None:  # the output is committed: nothing left to resume
+        checkpoints.remove()
     return writer
+
+
+def _outcomes(worker: Callable[[SequenceTask], SequenceResult], tasks: list[SequenceTask], executor: Executor,
+              checkpoints: Checkpoints | None, desc: str) -> Iterator[Outcome]:
+    """The outcome of every task in input order: from ``checkpoints`` where an earlier run
+    saved it, else from ``executor`` (which runs only those), saved as it arrives. Failures
+    are not saved: a rerun tries them again."""
+    if checkpoints is None:
+        yield from executor.map(worker, tasks, desc)
+        return
+    if checkpoints.stale:
+        _console.print(f"{desc}: the checkpoints of an earlier run in {checkpoints.folder} were of another "
+                       f"{', '.join(checkpoints.stale)}: starting over", highlight=False)
+    saved = {t.seq_id for t in tasks if checkpoints.has(t.seq_id)}
+    if saved:
+        _console.print(f"{desc}: {len(saved)} of {len(tasks)} sequences from the checkpoints of an earlier run "
+                       f"in {checkpoints.folder} (delete that folder to start over)", highlight=False)
+    computed = executor.map(worker, [t for t in tasks if t.seq_id not in saved], desc)
+    for task in tasks:
+        if task.seq_id in saved:
+            yield Outcome(task, checkpoints.load(task.seq_id))
+            continue
+        outcome = next(computed)
+        if outcome.ok:
+            checkpoints.save(task.seq_id, outcome.value)
+        yield outcome
 
 
 def add_columns_worker(task: SequenceTask) -> SequenceResult:
@@ -145,4 +185,4 @@ def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, colu
     unchanged, so workers would only add pickling of ``columns``."""
     return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
                               worker=add_columns_worker, executor=SerialExecutor(progress=progress),
-                              config=columns, on_error="fail", tables=tables, force=force)
+                              config=columns, on_error="fail", tables=tables, force=force, resume=False)

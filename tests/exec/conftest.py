@@ -90,6 +90,26 @@ def tiny_markers(tmp_path_factory, body_models_root) -> Path:
     return folder
 
 
+def correct_run(project: Path, bodies: Path, out: Path, *, run=interact, **sections):
+    """`interact correct` (``run``: in this process, or `interact_process`) from ``project``'s
+    markers into ``out``, metrics beside it as ``out``.json; its params.yaml in ``out``'s
+    parent folder."""
+    params = correct_params(out.parent, bodies, project, **sections)
+    return run("correct", "--source", SOURCE, "--in", str(project / "data" / "markers" / SOURCE), "--out", str(out),
+               "--metrics", str(out.with_suffix(".json")), "-p", str(params), cwd=out.parent)
+
+
+@pytest.fixture(scope="session")
+def process_correct(tiny_markers, body_models_root, tmp_path_factory) -> Path:
+    """The correct stage's output on `tiny_markers`, uninterrupted, on the local process pool
+    (2 workers); its metrics beside it (``.json``)."""
+    out = tmp_path_factory.mktemp("process-correct") / "correct"
+    res = correct_run(tiny_markers, body_models_root, out, executor={"kind": "process", "workers": 2})
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert f"correct {SOURCE}: {N_CLIPS} in, {N_CLIPS} out, 0 rejected" in res.stderr, res.stderr[-2000:]
+    return out
+
+
 def differing_files(a: Path, b: Path) -> list[str]:
     """Relative paths of the files that differ between folders ``a`` and ``b`` (present in one
     only, or with other bytes): every zarr chunk and metadata file, the Parquet files, the

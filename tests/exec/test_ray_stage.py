@@ -6,26 +6,22 @@ from __future__ import annotations
 
 import pytest
 
-from tests.exec.conftest import SOURCE, correct_params, differing_files
-from tests.stages.conftest import interact, interact_process
+from tests.exec.conftest import N_CLIPS, SOURCE, correct_run, differing_files
+from tests.stages.conftest import interact_process
 
 pytest.importorskip("ray")  # the `ray` extra
 
 pytestmark = pytest.mark.slow
 
 
-def test_correct_on_ray_matches_the_process_pool(tiny_markers, body_models_root, tmp_path):
-    outs = {}
-    for kind in ("process", "ray"):
-        params = correct_params(tmp_path / kind, body_models_root, tiny_markers, executor={"kind": kind, "workers": 2})
-        outs[kind] = tmp_path / kind / "correct"
-        args = ("correct", "--source", SOURCE, "--in", str(tiny_markers / "data" / "markers" / SOURCE),
-                "--out", str(outs[kind]), "--metrics", str(tmp_path / kind / "metrics.json"), "-p", str(params))
-        res = (interact_process if kind == "ray" else interact)(*args, cwd=tmp_path)
-        assert res.returncode == 0, f"{kind}: {res.stderr[-3000:]}"
-        assert f"correct {SOURCE}: 2 in, 2 out, 0 rejected" in res.stderr, res.stderr[-2000:]
-        assert ("Started a local Ray instance" in res.stderr) == (kind == "ray"), res.stderr[-2000:]
-    files = sorted(p.relative_to(outs["ray"]) for p in outs["ray"].rglob("*") if p.is_file())
-    assert any(str(f).startswith("frames.zarr/") for f in files) and len(files) > 10
-    assert differing_files(outs["process"], outs["ray"]) == []
-    assert (tmp_path / "process" / "metrics.json").read_bytes() == (tmp_path / "ray" / "metrics.json").read_bytes()
+def test_correct_on_ray_matches_the_process_pool(tiny_markers, body_models_root, process_correct, tmp_path):
+    out = tmp_path / "correct"
+    res = correct_run(tiny_markers, body_models_root, out, run=interact_process,
+                      executor={"kind": "ray", "workers": 2})
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "Started a local Ray instance" in res.stderr, res.stderr[-2000:]
+    assert f"correct {SOURCE}: {N_CLIPS} in, {N_CLIPS} out, 0 rejected" in res.stderr, res.stderr[-2000:]
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert any("frames.zarr" in p.parts for p in files) and len(files) > 10
+    assert differing_files(process_correct, out) == []
+    assert process_correct.with_suffix(".json").read_bytes() == out.with_suffix(".json").read_bytes()
