@@ -194,32 +194,33 @@ def ray_init_args(address: str | None, num_cpus: int) -> dict[str, Any]:
     return {**common, "address": address}
 
 
-def ray_task_options(gpus_per_task: float, cluster_gpus: float) -> dict[str, float]:
-    """Resources each Ray task asks for: one CPU, and ``gpus_per_task`` GPUs where the
-    cluster has any (a task asking for a GPU on a cluster without one never starts; the stage
-    then runs on the CPU, as `stages.common.note_device` says)."""
-    options = {"num_cpus": 1}
+def ray_task_options(gpus_per_task: float, cluster_gpus: float, cpus_per_task: int = 1) -> dict[str, float]:
+    """Resources each Ray task asks for: ``cpus_per_task`` CPUs (the torch threads of a
+    worker), and ``gpus_per_task`` GPUs where the cluster has any (a task asking for a GPU on
+    a cluster without one never starts; the stage then runs on the CPU, as
+    `stages.common.note_device` says)."""
+    options = {"num_cpus": cpus_per_task}
     if gpus_per_task > 0 and cluster_gpus > 0:
         options["num_gpus"] = min(gpus_per_task, cluster_gpus)
     return options
 
 
-def _ray_call(fn: Callable, item: Any) -> Outcome:
-    """`_call` in a Ray task, with the task's torch on one thread, as in a forked pool worker
-    (the same float reductions in the same order, so the same bytes as the local executor)."""
+def _ray_call(fn: Callable, item: Any, threads: int = 1) -> Outcome:
+    """`_call` in a Ray task, torch on ``threads`` threads as in a pool worker (the same
+    float reductions in the same order, so the same bytes as the local executor)."""
     torch = sys.modules.get("torch")
     if torch is not None:
-        torch.set_num_threads(1)
+        torch.set_num_threads(threads)
     return _call(fn, item)
 
 
 class RayExecutor(Executor):
-    """Ray tasks, one CPU each (``pip install -e '.[ray]'``). ``address``: see `ray_init_args`;
+    """Ray tasks of ``worker_threads`` CPUs each (``pip install -e '.[ray]'``). ``address``: see `ray_init_args`;
     ``gpus_per_task`` > 0 when the stage's device is cuda (`ray_task_options`). A Ray this
     executor started is shut down by `close`; one that was running already is left alone."""
 
     def __init__(self, address: str | None = None, num_cpus: int = 2, progress: bool = True,
-                 gpus_per_task: float = 0.0):
+                 gpus_per_task: float = 0.0, worker_threads: int = 1):
         try:
             import ray
         except ImportError:
@@ -236,12 +237,13 @@ class RayExecutor(Executor):
             except (ConnectionError, RuntimeError) as err:
                 raise ExecutorUnavailable(f"executor.address={address!r}: cannot start or join Ray: {err}") from None
         gpus = ray.cluster_resources().get("GPU", 0.0)
-        self.options = ray_task_options(gpus_per_task, gpus)
+        self.threads = worker_threads
+        self.options = ray_task_options(gpus_per_task, gpus, worker_threads)
 
     def map(self, fn: Callable, items: Sequence, desc: str = "working") -> Iterator[Outcome]:
         remote = self.ray.remote(_ray_call).options(**self.options)
         fn_ref = self.ray.put(fn)  # shipped once, not once per task
-        refs = [remote.remote(fn_ref, item) for item in items]
+        refs = [remote.remote(fn_ref, item, self.threads) for item in items]
         bar = self._bar(len(items), desc)
         done = 0
         try:
@@ -275,6 +277,6 @@ def make_executor(kind: str = "process", workers: int = 2, progress: bool = True
     if kind == "process":
         return ProcessExecutor(workers, progress, start_method, worker_threads)
     if kind == "ray":
-        return RayExecutor(address, workers, progress, gpus_per_task)
+        return RayExecutor(address, workers, progress, gpus_per_task, worker_threads)
     raise ValueError(f"executor.kind={kind!r}: expected one of serial, process, ray")
 

@@ -135,10 +135,10 @@ def run_fingerprint(stage: str, source: str, in_dir: str | os.PathLike, worker: 
 class Checkpoints:
     """The per-sequence results saved in one stage's working folder (`resume_dir`).
 
-    Opening with a fingerprint (`run_fingerprint`) other than the folder's empties it;
+    Opening with a fingerprint (`run_fingerprint`) other than the folder's removes it;
     ``stale`` then names the parts that differed (what a killed write left half-done is
-    dropped too). `save` writes one sequence's result whole; `load` gives it back; `has`
-    says whether a sequence is saved."""
+    dropped too). `save` writes one sequence's result whole (the folder is made at the
+    first); `load` gives it back; `has` says whether a sequence is saved."""
 
     def __init__(self, folder: str | os.PathLike, fingerprint: dict[str, str]):
         self.folder = Path(folder)
@@ -152,11 +152,10 @@ class Checkpoints:
             self.stale = sorted(k for k in set(saved) | set(fingerprint) if saved.get(k) != fingerprint.get(k))
             if self.stale:
                 shutil.rmtree(self.folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        for tmp in self.folder.glob(f".*{TMP_MARK}*"):
-            tmp.unlink()
-        if not stamp.is_file():
-            _write_whole(stamp, json.dumps(fingerprint, indent=1, sort_keys=True).encode())
+            else:
+                for tmp in self.folder.glob(f".*{TMP_MARK}*"):
+                    tmp.unlink()
+        self._fingerprint = fingerprint
 
     def _path(self, seq_id: str) -> Path:
         return self.folder / f"{hashlib.sha256(seq_id.encode()).hexdigest()[:32]}{CHECKPOINT_SUFFIX}"
@@ -165,6 +164,9 @@ class Checkpoints:
         return self._path(seq_id).is_file()
 
     def save(self, seq_id: str, result: Any) -> None:
+        if not self.folder.is_dir():  # made at the first result: a stage refused before any leaves none
+            self.folder.mkdir(parents=True)
+            _write_whole(self.folder / FINGERPRINT_FILE, json.dumps(self._fingerprint, indent=1, sort_keys=True).encode())
         _write_whole(self._path(seq_id), pickle.dumps((seq_id, result), protocol=pickle.HIGHEST_PROTOCOL))
 
     def load(self, seq_id: str) -> Any:

@@ -155,3 +155,4 @@ def test_ray_tasks_ask_for_a_gpu_only_where_the_cluster_has_one():
     assert ray_task_options(0.0, 8.0) == {"num_cpus": 1}
     assert ray_task_options(1.0, 0.0) == {"num_cpus": 1}  # would never be scheduled: run on the CPU
     assert ray_task_options(0.5, 8.0)["num_gpus"] == 0.5
+    assert ray_task_options(0.0, 0.0, cpus_per_task=4) == {"num_cpus": 4}  # correct.threads: 4

@@ -141,6 +141,7 @@ def test_checkpoints_of_another_fingerprint_are_dropped(tmp_path):
     folder = tmp_path / ".grab.resume"
     one, two = {"input": "1", "code": "c"}, {"input": "2", "code": "c"}
     cp = Checkpoints(folder, one)
+    assert not folder.exists()  # nothing saved, no folder
     cp.save("grab/a", {"x": np.ones(3)})
     (folder / ".half.pkl.tmp-123").write_bytes(b"\x80")  # what a kill mid-write leaves
     again = Checkpoints(folder, one)
