@@ -12,7 +12,9 @@ source, hodome -> neuraldome), with each dataset's own convention
   components do not span: the largest loss is reported); ``betas`` (10 or 16: the dataset's
   count) or, for GRAB, ``vtemp`` (V,3) the shaped rest mesh of the clip (its template and
   betas baked in: exact, smplx's joints are regressed from the shaped mesh); ``trans``;
-  ``gender``.
+  ``gender``; and, beyond the official keys, ``native_name`` and ``subject`` (our clip's
+  name and subject, which the folder name ``<id>``, the native name with ``/`` as ``_``,
+  need not carry).
 - ``object.npz``: ``angles``, ``trans``, ``name``; ``objects/<name>/<name>.obj`` the centred
   template. A clip whose object changes size (``object/scale`` not 1) has no such file and
   is listed as refused.
@@ -119,7 +121,10 @@ def write_interact_layout(release: str | os.PathLike, out: str | os.PathLike, bo
                                      models.hand_pca(row["body_model"], row["gender"]))
         n = frames["body/transl"].shape[0]
         poses = np.concatenate([frames["body/global_orient"], frames["body/body_pose"].reshape(n, 63), hands], 1)
-        human = {"poses": poses, "trans": frames["body/transl"], "gender": np.asarray(row["gender"])}
+        name = seq_id.partition("/")[2]
+        # beyond the official keys (its loaders read only theirs): what our adapter restores
+        human = {"poses": poses, "trans": frames["body/transl"], "gender": np.asarray(row["gender"]),
+                 "native_name": np.asarray(name), "subject": np.asarray(row["subject"])}
         layer, betas = clip_layer_of(reader, seq_id, body_models_root)
         if conv.num_betas is None:
             human["vtemp"] = body_rig(layer, betas, row["gender"]).rest_vertices
@@ -132,8 +137,7 @@ def write_interact_layout(release: str | os.PathLike, out: str | os.PathLike, bo
                 report.betas_dropped[seq_id] = float(cut)
         if loss > 0:
             report.hand_loss_rad[seq_id] = loss
-        name = seq_id.partition("/")[2]
-        folder = out / dataset / "sequences" / name
+        folder = out / dataset / "sequences" / name.replace("/", "_")  # official ids are one folder
         folder.mkdir(parents=True, exist_ok=True)
         write_npz(folder / "human.npz", human)
         write_npz(folder / "object.npz", {"angles": frames["object/rotation"], "trans": frames["object/translation"],
@@ -155,5 +159,5 @@ def write_interact_layout(release: str | os.PathLike, out: str | os.PathLike, bo
                                    process=False)
             mesh.export(mesh_dir / f"{row['object']}.obj")
             written_objects.add((dataset, row["object"]))
-        report.written[seq_id] = f"{dataset}/sequences/{name}"
+        report.written[seq_id] = f"{dataset}/sequences/{folder.name}"
     return report

@@ -6,7 +6,9 @@ Layout under ``sources.<name>.root`` (= the official ``data/<dataset>/``; README
 
 - ``<sequences>/<id>/human.npz``: ``poses`` (T,W) axis-angle, root [:3], body [3:66], then the
   hands; ``trans`` (T,3); ``betas`` (B,) (10 or 16) or, for GRAB, ``vtemp`` (10475,3), the
-  subject's rest mesh; ``gender`` (str). Written by ``process/process_<dataset>.py``
+  subject's rest mesh; ``gender`` (str); where `interact export interact` wrote the file,
+  also ``native_name`` and ``subject`` (else the folder name and its first ``_`` token,
+  canonicalize_human.py ``_safe_subject_id``). Written by ``process/process_<dataset>.py``
   (e.g. process_behave.py ``human = {'poses', 'betas': betas[0], 'trans', 'gender'}``;
   process_grab.py ``{'poses', 'trans', 'vtemp', 'gender'}``).
 - ``<sequences>/<id>/object.npz``: ``angles`` (T,3) axis-angle, ``trans`` (T,3), ``name``
@@ -161,11 +163,14 @@ class InterActLayoutAdapter(AdapterBase):
                               poses.shape[1])
         transl = check_array(human_path, "trans", need(human_path, human, "trans"), (n, 3))
         gender = check_gender(human_path, "gender", need(human_path, human, "gender"), GENDERS)
+        # written by `interact export interact` beside the official keys; else from the id
+        name = text(human_path, "native_name", human["native_name"]) if "native_name" in human else folder.name
+        subject = text(human_path, "subject", human["subject"]) if "subject" in human else _subject(folder.name)
         extra: dict = {"dataset": self.dataset, "layout": self.options.sequences}
         if conv.num_betas is None:
             betas = np.zeros(0)
             check_array(human_path, "vtemp", need(human_path, human, "vtemp"), (-1, 3))
-            extra["v_template"] = _subject(folder.name)
+            extra["v_template"] = subject
         else:
             raw = check_array(human_path, "betas", need(human_path, human, "betas"), (-1,))
             if raw.shape[0] not in (10, 16):
@@ -186,7 +191,7 @@ class InterActLayoutAdapter(AdapterBase):
         texts, action = _annotations(folder)
         extra.update(texts=texts, action=action)
         return [NativeSequence(
-            name=folder.name, subject=_subject(folder.name), object=obj_name, gender=gender,
+            name=name, subject=subject, object=obj_name, gender=gender,
             body_model=conv.body_model, fps=self.options.fps, betas=betas, file=str(human_path),
             text=texts[:1],
             frames={"body/transl": transl, "body/global_orient": poses[:, :3],
@@ -219,10 +224,11 @@ class InterActLayoutAdapter(AdapterBase):
             return {}
         out: dict[str, np.ndarray] = {}
         for item in self.items(root):
-            subject = _subject(Path(item).name)
+            path = Path(root) / item / HUMAN
+            human = read_npz(path)
+            subject = text(path, "subject", human["subject"]) if "subject" in human else _subject(Path(item).name)
             if subject not in out:
-                path = Path(root) / item / HUMAN
-                out[subject] = check_array(path, "vtemp", need(path, read_npz(path), "vtemp"), (-1, 3))
+                out[subject] = check_array(path, "vtemp", need(path, human, "vtemp"), (-1, 3))
         return out
 
 

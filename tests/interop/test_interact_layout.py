@@ -23,7 +23,14 @@ from tests.interop.conftest import random_pose_frames
 # source -> (body model, gender, hand PCA components the official layout keeps, or None)
 SOURCES = {"behave": ("smplh", "male", None), "hodome": ("smplh", "neutral", None),
            "chairs": ("smplx", "female", None), "omomo": ("smplx", "male", None),
-           "intercap": ("smplx", "female", 12), "grab": ("smplx", "male", 24)}
+           "intercap": ("smplx", "female", 12), "grab": ("smplx", "male", 24), "imhd": ("smplh", "neutral", None)}
+# native names; IMHD's hold folders (written flat: '/' as '_')
+NAMES = {"imhd": "20230825/p7_01_box/01/gt_1_0_7_0"}
+SUBJECT = "p7"  # not the names' first token: the export keeps it beside the official keys
+
+
+def _name(source: str) -> str:
+    return NAMES.get(source, "sub1_box_lift_0")
 N = 8
 TOLERANCE = 1e-5
 
@@ -41,10 +48,10 @@ def _release(folder: Path, body_models_root: Path, scaled: bool = False, off_spa
                 comps_l, _, comps_r, _ = models.hand_pca(family, gender)
                 frames["body/left_hand_pose"][:] = (rng.normal(0, 0.5, (N, k)) @ comps_l[:k]).reshape(N, 15, 3)
                 frames["body/right_hand_pose"][:] = (rng.normal(0, 0.5, (N, k)) @ comps_r[:k]).reshape(N, 15, 3)
-            num_betas = 16 if source in ("hodome", "omomo") else 10
+            num_betas = 16 if source in ("hodome", "omomo", "imhd") else 10
             betas = np.zeros(16, np.float32)
             betas[:num_betas] = rng.normal(0.0, 1.0, num_betas)
-            row = dict(seq_id=f"{source}/sub1_box_lift_0", source=source, subject="sub1", object="box", gender=gender, body_model=family, fps=30.0,
+            row = dict(seq_id=f"{source}/{_name(source)}", source=source, subject=SUBJECT, object="box", gender=gender, body_model=family, fps=30.0,
                        n_frames=N, num_betas=num_betas, text=["a person lifts the box."],
                        text_rephrased=["someone raises the box"], text_simplified=["lift box"], action="Lift")
             w.add_sequence(row, frames, {"betas": betas})
@@ -67,14 +74,16 @@ def round_trip(tmp_path_factory, body_models_root):
 def test_round_trip_reproduces_the_clip(round_trip, body_models_root, source):
     release, official, report = round_trip
     reader = StageReader(release)
-    seq_id = f"{source}/sub1_box_lift_0"
+    seq_id = f"{source}/{_name(source)}"
+    folder = _name(source).replace("/", "_")
     assert not report.refused and not report.betas_dropped
     assert max(report.hand_loss_rad.values()) < 1e-6  # hands in the PCA span: float32 rounding only
     adapter = layout_adapter(source)
     root = official / adapter.dataset
-    assert report.written[seq_id] == f"{adapter.dataset}/sequences/sub1_box_lift_0"
+    assert report.written[seq_id] == f"{adapter.dataset}/sequences/{folder}"
     models = BodyModels(str(body_models_root))
-    [native] = adapter.read(root, "sequences/sub1_box_lift_0", models)
+    [native] = adapter.read(root, f"sequences/{folder}", models)
+    assert (native.name, native.subject) == (_name(source), SUBJECT)
     row = reader.row(seq_id)
     want = {k: np.asarray(v, dtype=np.float64) for k, v in reader.frames(seq_id, POSE_ARRAYS).items()}
     for name in ("body/transl", "body/global_orient", "body/body_pose", "body/left_hand_pose",
@@ -93,7 +102,7 @@ def test_round_trip_reproduces_the_clip(round_trip, body_models_root, source):
     layer, betas = clip_layer_of(reader, seq_id, body_models_root)
     want_verts = body_vertices(layer, want, betas)
     if source == "grab":
-        template = adapter.subject_templates(root)["sub1"]
+        template = adapter.subject_templates(root)[SUBJECT]
         ours = body_layer(body_models_root, "smplx", native.gender, num_betas=10, v_template=template,
                           dtype=torch.float64)
         got_verts = body_vertices(ours, native.frames, np.zeros(10))
@@ -101,17 +110,18 @@ def test_round_trip_reproduces_the_clip(round_trip, body_models_root, source):
         assert np.abs(native.betas - betas[: row["num_betas"]]).max() < TOLERANCE
         got_verts = body_vertices(layer, native.frames, native.betas)
     assert np.abs(got_verts - want_verts).max() < TOLERANCE
-    onehot = np.load(root / "sequences" / "sub1_box_lift_0" / "action.npy")
+    onehot = np.load(root / "sequences" / folder / "action.npy")
     assert OFFICIAL_ACTIONS[int(onehot.argmax())] == "Lift" and onehot.sum() == 1
 
 
 def test_what_the_layout_cannot_hold_is_reported(tmp_path, body_models_root):
     release = _release(tmp_path / "InterAct-X", body_models_root, scaled=True, off_span=True)
     report = write_interact_layout(release, tmp_path / "official", body_models_root)
-    assert "object/scale strays" in report.refused["behave/sub1_box_lift_0"]
+    assert "object/scale strays" in report.refused[f"behave/{_name('behave')}"]
     assert not (tmp_path / "official" / "behave").exists()
-    assert set(report.hand_loss_rad) == {"intercap/sub1_box_lift_0", "grab/sub1_box_lift_0"}
-    assert min(report.hand_loss_rad.values()) > 1e-3
+    lossy = {k: v for k, v in report.hand_loss_rad.items() if v > 1e-6}
+    assert set(lossy) == {f"intercap/{_name('intercap')}", f"grab/{_name('grab')}"}
+    assert min(lossy.values()) > 1e-3
 
 
 def test_caption_lines_are_official_text_lines():
