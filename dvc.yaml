@@ -1,5 +1,7 @@
 # The InterAct build DAG (design.md). Every stage is an `interact` subcommand and lists
-# exactly the params it reads. `foreach` runs a stage per enabled source (params: sources).
+# exactly the params it reads. The stages that run once per enabled source (params: sources)
+# are in dag/<stage>/dvc.yaml, each `foreach` source; `dvc repro` here runs them all, as
+# the stages below depend on them. `interact dag check` reads every file.
 stages:
   synth-bodies:
     cmd: interact synth-bodies
@@ -16,7 +18,16 @@ stages:
       - pipeline/render
       - pipeline/store
       - pipeline/synth
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -43,7 +54,16 @@ stages:
       - pipeline/render
       - pipeline/store
       - pipeline/synth
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -54,132 +74,6 @@ stages:
     outs:
       - ${synth.sources_dir}
 
-  ingest:
-    foreach: ${sources}
-    do:
-      cmd: interact ingest --source ${key}
-      deps:
-        - ${item.root}
-        - ${body_models.root}
-        - pipeline/__init__.py
-        - pipeline/body/__init__.py
-        - pipeline/body/forward.py
-        - pipeline/body/models.py
-        - pipeline/exec
-        - pipeline/geometry
-        - pipeline/io
-        - pipeline/sources/__init__.py
-        - pipeline/sources/base.py
-        - pipeline/sources/common.py
-        - pipeline/sources/ingest.py
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/ingest.py
-        - pipeline/sources/${key}.py
-      params:
-        - sources.${key}
-        - body_models.root
-        - on_error
-        - synthetic
-        - executor
-      outs:
-        - data/ingest/${key}
-
-  resample:
-    foreach: ${sources}
-    do:
-      cmd: interact resample --source ${key}
-      deps:
-        - data/ingest/${key}
-        - pipeline/__init__.py
-        - pipeline/exec
-        - pipeline/geometry/__init__.py
-        - pipeline/geometry/rotations.py
-        - pipeline/motion/__init__.py
-        - pipeline/motion/resample.py
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/resample.py
-      params:
-        - resample
-        - on_error
-        - executor
-      outs:
-        - data/resample/${key}
-
-  align:
-    foreach: ${sources}
-    do:
-      cmd: interact align --source ${key}
-      deps:
-        - data/resample/${key}
-        - ${body_models.root}
-        - pipeline/__init__.py
-        - pipeline/body
-        - pipeline/exec
-        - pipeline/features
-        - pipeline/geometry
-        - pipeline/io
-        - pipeline/motion
-        - pipeline/store
-        - pipeline/text
-        - schemas
-        - stages/__init__.py
-        - stages/align.py
-        - stages/cli.py
-        - stages/common.py
-      params:
-        - align
-        - sources.${key}          # annotations: the segment files clips are cut at
-        - body_models.root
-        - on_error
-        - executor
-      outs:
-        - data/align/${key}
-
-  markers:
-    foreach: ${sources}
-    do:
-      cmd: interact markers --source ${key}
-      deps:
-        - data/align/${key}
-        - ${body_models.root}
-        - pipeline/__init__.py
-        - pipeline/body
-        - pipeline/exec
-        - pipeline/features
-        - pipeline/geometry
-        - pipeline/io
-        - pipeline/motion/__init__.py
-        - pipeline/motion/canonical.py
-        - pipeline/motion/world.py
-        - pipeline/objects
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/markers.py
-      params:
-        - markers
-        - body_models.root
-        - resample.fps
-        - seed
-        - synthetic
-        - on_error
-        - executor
-      outs:
-        - data/markers/${key}
-      metrics:
-        - metrics/markers/${key}.json:
-            cache: false
-
   hand-limits:
     cmd: interact hand-limits
     deps:
@@ -189,7 +83,16 @@ stages:
       - pipeline/optim/__init__.py
       - pipeline/optim/hand_limits.py
       - pipeline/store
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -198,178 +101,6 @@ stages:
       - hand_limits
     outs:
       - ${hand_limits.out}
-
-  correct:
-    foreach: ${sources}
-    do:
-      cmd: interact correct --source ${key}
-      deps:
-        - data/markers/${key}
-        - ${correct.hand_limits}     # the hand-limits stage's file
-        - ${body_models.root}
-        - pipeline/__init__.py
-        - pipeline/body
-        - pipeline/exec
-        - pipeline/features
-        - pipeline/geometry
-        - pipeline/io
-        - pipeline/motion/__init__.py
-        - pipeline/motion/canonical.py
-        - pipeline/motion/world.py
-        - pipeline/optim
-        - pipeline/quality
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/correct.py
-      params:
-        - correct
-        - markers.sets
-        - markers.foot_contact_height
-        - markers.foot_contact_speed
-        - resample.fps
-        - body_models.root
-        - synthetic
-        - on_error
-        - executor
-      outs:
-        - data/correct/${key}
-      metrics:
-        - metrics/correct/${key}.json:
-            cache: false
-
-  augment:
-    foreach: ${sources}
-    do:
-      cmd: interact augment --source ${key}
-      deps:
-        - data/correct/${key}
-        - ${body_models.root}
-        - pipeline/__init__.py
-        - pipeline/body
-        - pipeline/exec
-        - pipeline/features
-        - pipeline/geometry
-        - pipeline/io
-        - pipeline/motion/__init__.py
-        - pipeline/motion/canonical.py
-        - pipeline/motion/world.py
-        - pipeline/optim
-        - pipeline/quality
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/augment.py
-        - stages/cli.py
-        - stages/common.py
-      params:
-        - augment
-        - seed
-        - markers.sets
-        - markers.foot_contact_height
-        - markers.foot_contact_speed
-        - resample.fps
-        - body_models.root
-        - synthetic
-        - on_error
-        - executor
-      outs:
-        - data/augment/${key}
-      metrics:
-        - metrics/augment/${key}.json:
-            cache: false
-
-  filter:
-    foreach: ${sources}
-    do:
-      cmd: interact filter --source ${key}
-      deps:
-        - data/augment/${key}
-        - pipeline/__init__.py
-        - pipeline/exec
-        - pipeline/optim/__init__.py
-        - pipeline/optim/columns.py
-        - pipeline/optim/filter.py
-        - pipeline/optim/offsets.py
-        - pipeline/quality/__init__.py
-        - pipeline/quality/summary.py
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/filter.py
-      params:
-        - filter
-        - augment.horizontal_range_m   # the filter checks its displacement bound is reachable
-        - augment.vertical_range_m
-        - synthetic
-        - on_error
-        - executor
-      outs:
-        - data/filter/${key}
-      metrics:
-        - metrics/filter/${key}.json:
-            cache: false
-        - metrics/quality/${key}.json:
-            cache: false
-
-  annotate:
-    foreach: ${sources}
-    do:
-      cmd: interact annotate --source ${key}
-      deps:
-        - data/filter/${key}
-        - ${synth.sources_dir}/truth/${key}
-        - pipeline/__init__.py
-        - pipeline/exec
-        - pipeline/store
-        - pipeline/text
-        - schemas
-        - stages/__init__.py
-        - stages/annotate.py
-        - stages/cli.py
-        - stages/common.py
-      params:
-        - annotate
-        - sources.${key}
-        - synthetic
-        - synth.sources_dir
-        - resample.fps
-        - executor.progress
-      outs:
-        - data/annotate/${key}
-      metrics:
-        - metrics/annotate/${key}.json:
-            cache: false
-
-  split:
-    foreach: ${sources}
-    do:
-      cmd: interact split --source ${key}
-      deps:
-        - data/annotate/${key}
-        - pipeline/__init__.py
-        - pipeline/exec
-        - pipeline/split
-        - pipeline/store
-        - schemas
-        - stages/__init__.py
-        - stages/cli.py
-        - stages/common.py
-        - stages/split.py
-      params:
-        - split
-        - seed
-        - synthetic
-        - executor.progress
-      outs:
-        - data/split/${key}
-      metrics:
-        - metrics/split/${key}.json:
-            cache: false
 
   release:
     cmd: interact release
@@ -380,7 +111,16 @@ stages:
       - pipeline/exec
       - pipeline/release
       - pipeline/store
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -416,7 +156,16 @@ stages:
       - pipeline/release
       - pipeline/render
       - pipeline/store
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/card.py
       - stages/cli.py
@@ -449,7 +198,16 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -489,7 +247,16 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -522,7 +289,16 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas
+      - schemas/__init__.py
+      - schemas/agree.py
+      - schemas/annotate.py
+      - schemas/bench.py
+      - schemas/optim.py
+      - schemas/params.py
+      - schemas/release.py
+      - schemas/section.py
+      - schemas/shards.py
+      - schemas/split.py
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py

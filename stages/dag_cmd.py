@@ -1,4 +1,5 @@
-"""`interact dag check|write`: the code deps of dvc.yaml against what each stage's command imports."""
+"""`interact dag check|write`: the code deps of the dvc.yaml files (dvc.yaml, dag/*/dvc.yaml)
+against what each stage's command imports."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import typer
 from pipeline.dag.code_deps import check_stages, write_code_deps
 from stages.common import console, fail
 
-app = typer.Typer(help="Check or regenerate the code deps of dvc.yaml from the imports.",
+app = typer.Typer(help="Check or regenerate the code deps of the dvc.yaml files (dvc.yaml, dag/*/dvc.yaml) from the imports.",
                   no_args_is_help=True)
 
 ROOT_OPTION = typer.Option(Path("."), "--root", help="Project root (holds dvc.yaml and the packages).")
@@ -21,15 +22,15 @@ def check(root: Path = ROOT_OPTION) -> None:
     stages = check_stages(root)
     bad = [s for s in stages if s.missing]
     for s in bad:
-        console.print(f"{s.name}: deps miss {', '.join(s.missing)}", highlight=False)
+        console.print(f"{s.name} ({s.dvcfile}): deps miss {', '.join(s.missing)}", highlight=False)
     if bad:
-        fail(f"{len(bad)} of {len(stages)} stages in {root / 'dvc.yaml'} run code their deps do not "
+        fail(f"{len(bad)} of {len(stages)} stages of the dvc.yaml files in {root} run code their deps do not "
              "list (a change there would leave stale outputs); run `interact dag write` to regenerate")
-    console.print(f"dvc.yaml: the deps of all {len(stages)} stages cover the code they run")
+    console.print(f"dvc.yaml files: the deps of all {len(stages)} stages cover the code they run")
 
 
 @app.command("write")
 def write(root: Path = ROOT_OPTION) -> None:
     """Rewrite the code deps (pipeline/, stages/, schemas/) of every stage from the imports."""
     written = write_code_deps(root)
-    console.print(f"dvc.yaml: code deps of {len(written)} entries regenerated; review with git diff")
+    console.print(f"dvc.yaml files: code deps of {len(written)} entries regenerated; review with git diff")

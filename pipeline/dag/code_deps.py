@@ -31,6 +31,26 @@ PROJECT_PACKAGES = ("pipeline", "stages", "schemas")
 CLI_MODULE = "stages.cli"
 DATA_SUFFIXES = {".json", ".yaml", ".yml", ".txt", ".md", ".npy", ".npz", ".csv"}
 PACKAGE_SHARE = 0.5  # a pipeline package stands for its files where a stage runs this share of them
+# the build DAG's files: the root's, and one per stage that runs per source (each with its lock)
+DVC_FILES = ("dvc.yaml", "dag/*/dvc.yaml")
+
+
+def dvc_files(root: Path) -> list[Path]:
+    """The project's dvc.yaml files (``DVC_FILES``), the root's first."""
+    root = Path(root)
+    return [p for pattern in DVC_FILES for p in sorted(root.glob(pattern)) if p.is_file()]
+
+
+def pipeline_entries(root: Path) -> dict[str, dict]:
+    """Every entry of the project's dvc.yaml files as written (stage or ``foreach`` group name
+    -> its body, ``foreach`` unexpanded), across the files; a name in two files is refused."""
+    out: dict[str, dict] = {}
+    for path in dvc_files(root):
+        for name, body in (yaml.safe_load(path.read_text()) or {}).get("stages", {}).items():
+            if name in out:
+                raise ValueError(f"{path}: stage {name!r} is defined in another dvc.yaml as well")
+            out[name] = body
+    return out
 
 
 @dataclass(frozen=True)
@@ -39,6 +59,7 @@ class StageCode:
 
     name: str
     cmd: str
+    dvcfile: str  # the dvc.yaml that defines it, relative to the project root
     files: tuple[str, ...]  # project files the command runs (relative, posix)
     deps: tuple[str, ...]  # every dep path of the stage as dvc.yaml resolves it
     missing: tuple[str, ...]  # files not covered by any dep
@@ -211,9 +232,9 @@ def command_files(module: str, root: Path, source: str | None = None) -> set[str
 
 
 def check_stages(dvc_root: Path, code_root: Path | None = None) -> list[StageCode]:
-    """Every stage of ``dvc_root``'s dvc.yaml (foreach expanded by DVC itself) with the code
-    files its command runs and the ones its deps miss. ``code_root`` holds the project's
-    packages (default: ``dvc_root``)."""
+    """Every stage of ``dvc_root``'s dvc.yaml files (``DVC_FILES``; foreach expanded by DVC
+    itself) with the code files its command runs and the ones its deps miss. ``code_root``
+    holds the project's packages (default: ``dvc_root``)."""
     import tempfile
 
     from dvc.repo import Repo
@@ -222,22 +243,25 @@ def check_stages(dvc_root: Path, code_root: Path | None = None) -> list[StageCod
     dvc_root = Path(dvc_root).resolve()
     commands = subcommand_modules(code_root)
     out: list[StageCode] = []
-    # DVC reads dvc.lock beside dvc.yaml, and a `dvc repro` running meanwhile may have it
-    # half-written (an empty lock fails DVC's schema): read a copy without it.
+    # DVC reads the dvc.lock beside each dvc.yaml, and a `dvc repro` running meanwhile may have
+    # one half-written (an empty lock fails DVC's schema): read a copy without them.
     with tempfile.TemporaryDirectory(prefix="interact-dag-") as tmp:
         copy = Path(tmp)
         (copy / ".dvc").mkdir()
-        for name in ("dvc.yaml", "params.yaml"):
-            if (dvc_root / name).is_file():
-                (copy / name).write_bytes((dvc_root / name).read_bytes())
+        for path in [*dvc_files(dvc_root), dvc_root / "params.yaml"]:
+            if path.is_file():
+                target = copy / path.relative_to(dvc_root)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_bytes(path.read_bytes())
         with Repo(str(copy), config={"core": {"no_scm": True}}) as repo:
             for stage in repo.index.stages:
                 cmd = stage.cmd if isinstance(stage.cmd, str) else " && ".join(stage.cmd)
-                deps = tuple(str(d.def_path) for d in stage.deps)
+                deps = tuple(str(d.def_path) for d in stage.deps)  # relative to the stage's wdir, the root
                 module, source = command_module(cmd, commands)
                 files = tuple(sorted(command_files(module, code_root, source))) if module else ()
                 missing = tuple(f for f in files if not covered(f, deps))
-                out.append(StageCode(stage.name, cmd, files, deps, missing))
+                dvcfile = Path(stage.dvcfile.path).relative_to(copy).as_posix()
+                out.append(StageCode(stage.name, cmd, dvcfile, files, deps, missing))
     return out
 
 
@@ -312,17 +336,24 @@ def group_code_deps(stages: Iterable[StageCode], root: Path) -> dict[str, list[s
 
 
 def write_code_deps(dvc_root: Path, code_root: Path | None = None) -> dict[str, list[str]]:
-    """Rewrite the code deps of every stage in dvc.yaml from the imports. Returns stage (or
-    foreach group) -> new code deps.
+    """Rewrite the code deps of every stage in the project's dvc.yaml files from the imports.
+    Returns stage (or foreach group) -> new code deps.
 
-    The file is edited line by line: only the lines of code deps change (the old ones go,
+    Each file is edited line by line: only the lines of code deps change (the old ones go,
     the new ones follow the stage's other deps; one that stays keeps its line), so every
     other line - data and params deps with their comments, blank lines, comments between
     stages - stays as written."""
     dvc_root = Path(dvc_root).resolve()
     code_root = Path(code_root or dvc_root).resolve()
     per_group = group_code_deps(check_stages(dvc_root, code_root), code_root)
-    path = dvc_root / "dvc.yaml"
+    written: dict[str, list[str]] = {}
+    for path in dvc_files(dvc_root):
+        written |= _rewrite_code_deps(path, per_group)
+    return written
+
+
+def _rewrite_code_deps(path: Path, per_group: dict[str, list[str]]) -> dict[str, list[str]]:
+    """Write ``per_group``'s code deps into the entries of one dvc.yaml (`write_code_deps`)."""
     text = path.read_text()
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):

@@ -13,10 +13,12 @@ from ruamel.yaml import YAML
 
 from pipeline.dag.code_deps import (
     check_stages,
+    dvc_files,
     group_code_deps,
     import_closure,
     imported_modules,
     minimal_cover,
+    pipeline_entries,
     subcommand_modules,
     write_code_deps,
 )
@@ -48,24 +50,28 @@ def test_known_imports_are_found(repo_stages):
 
 
 def _copy_project_dvc(tmp_path: Path) -> Path:
-    for name in ("dvc.yaml", "params.yaml"):
-        shutil.copy(ROOT / name, tmp_path / name)
+    for path in [*dvc_files(ROOT), ROOT / "params.yaml"]:
+        (tmp_path / path.relative_to(ROOT)).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, tmp_path / path.relative_to(ROOT))
     shutil.copytree(ROOT / ".dvc", tmp_path / ".dvc", ignore=shutil.ignore_patterns("tmp", "cache"))
     return tmp_path
 
 
 def test_a_removed_dep_is_named_with_its_stage(tmp_path):
-    """On a copy of dvc.yaml with one code dep taken out, the check names the stages and the file."""
+    """On a copy of the dvc.yaml files with one code dep taken out, the check names the stages,
+    their file and the missing file."""
     copy = _copy_project_dvc(tmp_path)
     yaml = YAML()
-    doc = yaml.load((copy / "dvc.yaml").read_text())
+    path = copy / "dag" / "resample" / "dvc.yaml"
+    doc = yaml.load(path.read_text())
     deps = doc["stages"]["resample"]["do"]["deps"]
     assert "pipeline/motion/resample.py" in deps
     deps.remove("pipeline/motion/resample.py")
-    with (copy / "dvc.yaml").open("w") as fh:
+    with path.open("w") as fh:
         yaml.dump(doc, fh)
     stages = {s.name: s for s in check_stages(copy, ROOT)}
     assert "pipeline/motion/resample.py" in stages["resample@grab"].missing, stages["resample@grab"].missing
+    assert stages["resample@grab"].dvcfile == "dag/resample/dvc.yaml"
     assert all(not s.missing for n, s in stages.items() if not n.startswith("resample@"))
 
 
@@ -73,10 +79,44 @@ def test_a_lock_being_written_does_not_break_the_check(tmp_path):
     """`dvc repro` rewrites dvc.lock after every stage; the check reads dvc.yaml alone, so an
     empty or half-written lock beside it (a build running meanwhile) changes nothing."""
     copy = _copy_project_dvc(tmp_path)
-    (copy / "dvc.lock").write_text("")
+    locks = [copy / "dvc.lock", copy / "dag" / "ingest" / "dvc.lock"]
+    for lock in locks:
+        lock.write_text("")
     names = {s.name for s in check_stages(copy, ROOT)}
-    (copy / "dvc.lock").write_text("schema: '2.0'\nstages:\n  ingest@grab:\n    cmd: [")
+    for lock in locks:
+        lock.write_text("schema: '2.0'\nstages:\n  ingest@grab:\n    cmd: [")
     assert {s.name for s in check_stages(copy, ROOT)} == names and "ingest@grab" in names
+
+
+def test_dvc_repro_from_the_root_runs_every_stage_of_every_file(tmp_path):
+    """`dvc repro` (and `dvc exp run`) with no target runs the root dvc.yaml's stages and what
+    they depend on: every stage of the dag/ files must be upstream of a root stage, or the
+    build would silently leave it out. Read by DVC itself from a copy (no locks)."""
+    import networkx as nx
+    from dvc.repo import Repo
+
+    copy = _copy_project_dvc(tmp_path)
+    with Repo(str(copy), config={"core": {"no_scm": True}}) as repo:
+        graph = repo.index.graph  # edges: stage -> the stages it depends on
+        stages = set(graph.nodes)
+        file_of = {s: Path(s.dvcfile.path).relative_to(repo.root_dir).as_posix() for s in stages}
+        root = {s for s in stages if file_of[s] == "dvc.yaml"}
+        reached = set(root).union(*(nx.descendants(graph, s) for s in root))
+        files = set(file_of.values())
+    assert len(files) > 1 and root, files  # the per-source stages are in files of their own
+    assert not stages - reached, sorted(s.addressing for s in stages - reached)
+
+
+def test_the_pipeline_entries_span_the_files_and_a_name_is_defined_once(tmp_path):
+    entries = pipeline_entries(ROOT)
+    assert {"synth-bodies", "release", "train"} <= set(entries)  # the root file's
+    assert entries["correct"]["foreach"] == "${sources}" and entries["correct"]["do"]["wdir"] == "../.."
+    copy = _copy_project_dvc(tmp_path)
+    twice = copy / "dag" / "twice" / "dvc.yaml"
+    twice.parent.mkdir()
+    twice.write_text("stages:\n  release:\n    cmd: interact release\n")
+    with pytest.raises(ValueError, match="twice/dvc.yaml: stage 'release' is defined in another"):
+        pipeline_entries(copy)
 
 
 def _package(tmp_path: Path, files: dict[str, str]) -> Path:

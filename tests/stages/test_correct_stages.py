@@ -18,6 +18,7 @@ import pytest
 import torch
 import yaml
 
+from pipeline.dag.code_deps import pipeline_entries
 from pipeline.quality.posed import POSE_KEYS
 from pipeline.store import StageReader
 from tests.stages.conftest import REPO, interact, write_params
@@ -223,7 +224,7 @@ def test_metrics_files_hold_the_table(build):
     for stage in ("correct", "augment", "filter"):
         doc = json.loads((build / "metrics" / stage / f"{SOURCE}.json").read_text())
         assert doc["synthetic"] is True and doc["source"] == SOURCE
-    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    stages = pipeline_entries(REPO)
     assert {"metrics/quality/${key}.json": {"cache": False}} in stages["filter"]["do"]["metrics"]
 
 
@@ -292,7 +293,7 @@ def test_hand_limits_come_from_the_aligned_grab_clips(build):
 
 
 def test_the_dag_runs_hand_limits_from_every_listed_source_before_correct():
-    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    stages = pipeline_entries(REPO)
     params = yaml.safe_load((REPO / "params.yaml").read_text())
     block = stages["hand-limits"]
     aligned = sorted(d for d in block["deps"] if d.startswith("data/align/"))

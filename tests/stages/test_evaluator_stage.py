@@ -80,9 +80,9 @@ def test_a_missing_release_exits_1(tmp_path):
 def test_the_benchmark_metrics_are_cached_so_that_dvc_exp_show_compares_experiments():
     """metrics/ is kept out of git, so an uncached metrics file there is in no experiment's
     commit and `dvc exp show` shows "!" for it; a cached one is read from the DVC cache."""
-    import yaml
+    from pipeline.dag.code_deps import pipeline_entries
 
-    stages = yaml.safe_load((REPO / "dvc.yaml").read_text())["stages"]
+    stages = pipeline_entries(REPO)
     for name in ("evaluator", "ground-truth"):
         declared = stages[name]["metrics"] + stages[name].get("plots", [])
         assert declared and all(isinstance(m, str) or next(iter(m.values())).get("cache", True) for m in declared), name
