@@ -2,7 +2,8 @@
 `git` CLIs and a local-folder remote: a small DVC project in a temporary folder whose two
 stages write SYNTHETIC shards with the toolkit's own writer (`pipeline.store.StageWriter`);
 `dvc repro` and `dvc push` in one clone, `git clone` and `dvc pull` into a fresh one give
-the same bytes, and the fresh clone's `dvc repro` runs nothing."""
+the same bytes, and the fresh clone's `dvc repro` runs nothing; `dvc pull release` in
+another clone gives the release alone."""
 
 from __future__ import annotations
 
@@ -111,3 +112,8 @@ def test_push_from_one_clone_and_pull_into_a_fresh_one_gives_the_release_without
     assert "up to date" in _sh(DVC, "status", cwd=fresh, env=env)
     _sh(DVC, "repro", cwd=fresh, env=env)
     assert (tmp_path / "runs.log").read_text().split() == ["markers", "release"]  # nothing ran in the clone
+    only = tmp_path / "release-only"  # `dvc pull release`: the outputs of that stage alone
+    _sh("git", "clone", "-q", str(origin), str(only), cwd=tmp_path, env=env)
+    _sh(DVC, "pull", "release", cwd=only, env=env)
+    assert _files(only / "data" / "release" / "InterAct") == built
+    assert not (only / "data" / "markers" / "grab").exists()
