@@ -235,7 +235,9 @@ class RayExecutor(Executor):
             try:
                 ray.init(**ray_init_args(address, num_cpus))
             except (ConnectionError, RuntimeError) as err:
-                raise ExecutorUnavailable(f"executor.address={address!r}: cannot start or join Ray: {err}") from None
+                raise ExecutorUnavailable(
+                    f"executor.address={address!r}: cannot start or join Ray: {err} (start a cluster with "
+                    "`ray start --head`, or set executor.address: null for a local Ray)") from None
         gpus = ray.cluster_resources().get("GPU", 0.0)
         self.threads = worker_threads
         self.options = ray_task_options(gpus_per_task, gpus, worker_threads)

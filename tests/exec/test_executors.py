@@ -156,3 +156,16 @@ def test_ray_tasks_ask_for_a_gpu_only_where_the_cluster_has_one():
     assert ray_task_options(1.0, 0.0) == {"num_cpus": 1}  # would never be scheduled: run on the CPU
     assert ray_task_options(0.5, 8.0)["num_gpus"] == 0.5
     assert ray_task_options(0.0, 0.0, cpus_per_task=4) == {"num_cpus": 4}  # correct.threads: 4
+
+
+def test_ray_auto_without_a_cluster_says_what_to_do():
+    pytest.importorskip("ray")
+    import ray
+
+    from pipeline.exec import ExecutorUnavailable
+
+    if ray.is_initialized() or Path("/tmp/ray/ray_current_cluster").exists() or os.environ.get("RAY_ADDRESS"):
+        pytest.skip("a Ray cluster is running here: auto would join it")
+    with pytest.raises(ExecutorUnavailable) as err:
+        make_executor("ray", address="auto", progress=False)
+    assert "executor.address='auto'" in str(err.value) and "ray start --head" in str(err.value)
