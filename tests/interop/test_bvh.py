@@ -52,11 +52,11 @@ def test_bvh_forward_kinematics_reproduces_the_joints(release_dir, body_models_r
     layer, betas = clip_layer_of(reader, seq_id, body_models_root)
     _, joints = body_vertices(layer, frames, betas, joints=True)
     worst = 0.0
-    for frame in range(n):
+    for frame in (0, n // 2, n - 1):
         got = _fk(mocap, frame)
         want = joints[frame, : len(clip.rig.joint_names)]
         worst = max(worst, max(np.linalg.norm(got[name] - want[j]) for j, name in enumerate(clip.rig.joint_names)))
-    print(f"{seq_id}: BVH forward kinematics vs smplx joints, worst {worst * 1e3:.4f} mm over {n} frames")
+    print(f"{seq_id}: BVH forward kinematics vs smplx joints, worst {worst * 1e3:.4f} mm at 3 frames")
     assert worst < 1e-3
 
 

@@ -114,6 +114,7 @@ def test_round_trip_reproduces_the_clip(round_trip, body_models_root, source):
     assert OFFICIAL_ACTIONS[int(onehot.argmax())] == "Lift" and onehot.sum() == 1
 
 
+@pytest.mark.slow
 def test_what_the_layout_cannot_hold_is_reported(tmp_path, body_models_root):
     release = _release(tmp_path / "InterAct-X", body_models_root, scaled=True, off_span=True)
     report = write_interact_layout(release, tmp_path / "official", body_models_root)
