@@ -83,12 +83,14 @@ class ImitateParams(_Section):
     raw: Path = Path("data/markers")
     """The raw clips: data/markers/<source> (before correction), same seq_id and frames."""
     clips: list[str] = Field(default_factory=lambda: [
-        "imhd/20230825/zhaochf_01_tennis/01/gt_0_0_239_0",
-        "imhd/20230827/lixc_01_dumbbell/01/gt_0_0_239_0",
-        "behave/Date04_Sub05_yogaball_play_0",
+        "behave/Date03_Sub03_boxlarge_hand_0",
+        "chairs/0002_0",
+        "grab/s1_mug_drink_1_0",
         "omomo/sub5_trashcan_001_0",
     ])
-    """seq_ids tracked (the paper used four)."""
+    """seq_ids tracked (the paper used four). The defaults are fixture clips of four sources: a
+    walk up to a box, a chair, a mug held in the hand (the one-sphere hand cannot hold it: both
+    trackers fail), a trashcan pushed."""
     max_frames: int = Field(60, ge=2)
     """Frames tracked per clip from its start (CI: short clips)."""
     controllers: list[Literal["pd", "mpc"]] = Field(default_factory=lambda: ["pd", "mpc"])
