@@ -52,6 +52,8 @@ def imitate(
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Track clips in MuJoCo on raw and corrected data; write PD targets, renders and metrics."""
+    import mujoco
+
     from pipeline.body.models import BodyModelError
     from pipeline.release.files import write_npz
     from pipeline.sim.clips import prepare, read_clip
@@ -98,7 +100,13 @@ def imitate(
                     name = seq_id.replace("/", "__")
                     for controller in section.controllers:
                         start = time.perf_counter()
-                        episode = track(scene.model, ref, controller, section)
+                        try:
+                            episode = track(scene.model, ref, controller, section)
+                        except (ValueError, mujoco.FatalError) as err:  # MuJoCo refused a state or size
+                            reason = f"simulation failed: {err}"
+                            console.print(f"imitate {variant} {seq_id} {controller}: {reason}", highlight=False)
+                            outcomes.append(Outcome(variant, seq_id, controller, failure=reason))
+                            continue
                         o = outcome(variant, seq_id, controller, episode, ref, section, time.perf_counter() - start)
                         outcomes.append(o)
                         (tmp / variant / controller).mkdir(parents=True, exist_ok=True)

@@ -65,7 +65,7 @@ def run_episode(model: mujoco.MjModel, reference: Reference, controller: Control
     data = start(model, reference)
     n_sub = substeps(model, reference.fps)
     targets, qpos = [], [data.qpos.copy()]
-    reason = None
+    reason, scratch = None, mujoco.MjData(model)
     for step in range(reference.n_frames - 1):
         ctrl = controller.control(data, step)
         data.ctrl[:] = ctrl
@@ -75,7 +75,7 @@ def run_episode(model: mujoco.MjModel, reference: Reference, controller: Control
         if reason is not None:
             break
         qpos.append(data.qpos.copy())
-        body, obj = frame_errors(positions_of(model, qpos[-1][None]), reference.positions[step + 1][None])
+        body, obj = frame_errors(positions_of(model, qpos[-1][None], scratch), reference.positions[step + 1][None])
         if terminated(float(body[0]), float(obj[0]), limits):
             break
     return Episode(np.array(targets).reshape(-1, model.nu), positions_of(model, np.array(qpos)), reason)

@@ -92,9 +92,10 @@ def reference_qpos(model: mujoco.MjModel, skeleton: RestSkeleton, frames: dict[s
     return qpos
 
 
-def positions_of(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
-    """(N,23,3) the sensor positions (`SENSORS`: 22 body joints, object centre) of poses (N,nq)."""
-    data = mujoco.MjData(model)
+def positions_of(model: mujoco.MjModel, qpos: np.ndarray, data: mujoco.MjData | None = None) -> np.ndarray:
+    """(N,23,3) the sensor positions (`SENSORS`: 22 body joints, object centre) of poses (N,nq);
+    ``data``: scratch data to pose (its state is overwritten)."""
+    data = mujoco.MjData(model) if data is None else data
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) for name in SENSORS]
     out = np.empty((len(qpos), len(SENSORS), 3))
     for t, q in enumerate(qpos):
