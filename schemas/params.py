@@ -31,6 +31,9 @@ class SourceParams(_Section):
     """Optional segment annotations (InterAct `text#start#end` CSV or HumanML3D text folder)."""
     options: dict[str, str | float | int | bool | None] = {}
     """Adapter-specific options, validated by the adapter's own `Options` model."""
+    format: Literal["native", "interact"] = "native"
+    """How the release lies under root: the source's own release (native), or the official
+    InterAct processed layout (interact: pipeline/sources/interact_layout.py)."""
 
 
 class BodyModelParams(_Section):

@@ -65,7 +65,7 @@ def params_check(params: Path = PARAMS_OPTION) -> None:
     errors = []
     for name, source in sorted(p.sources.items()):
         try:  # each adapter validates its own options (the same call ingest makes)
-            get_adapter(name, dict(source.options))
+            get_adapter(name, dict(source.options), source.format)
         except ValueError as err:  # pydantic's ValidationError is a ValueError
             errors += [f"{params}: {line}" for line in str(err).splitlines()]
     if errors:

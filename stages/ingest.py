@@ -58,7 +58,7 @@ def ingest(
         console.print(f"ingest {source}: reading options declared by the fixture ({FIXTURE_OPTIONS}): {declared}")
     options = {**declared, **dict(params.sources[source].options)}
     try:
-        adapter = get_adapter(source, options)
+        adapter = get_adapter(source, options, params.sources[source].format)
     except ValueError as err:  # pydantic's ValidationError is a ValueError
         fail(f"{params_path}: sources.{source}.options: {err}", 2)
     try:  # set-up before any per-item work: without body models every item would be rejected
@@ -84,7 +84,8 @@ def ingest(
     for item, kept in sorted(twice.items()):
         console.print(f"[yellow]warning:[/yellow] {Path(root) / item} is {Path(root) / kept} (a symlinked "
                       f"folder): read once, as {kept}", highlight=False)
-    tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())))
+    tasks = [ReadTask(source, str(root), item, str(params.body_models.root), tuple(sorted(options.items())),
+                      params.sources[source].format)
              for item in items if item not in twice]
     outcomes: list[Outcome] = list(executor_from(params).map(read_item, tasks, f"ingest {source}"))
     with refusals(), StageWriter(out, "ingest", source, synthetic=params.synthetic, inputs=[root],

@@ -24,6 +24,7 @@ stages:
         - pipeline/sources/base.py
         - pipeline/sources/common.py
         - pipeline/sources/ingest.py
+        - pipeline/sources/interact_layout.py
         - pipeline/store
         - schemas/__init__.py
         - schemas/agree.py

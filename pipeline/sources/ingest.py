@@ -30,6 +30,7 @@ class ReadTask:
     item: str
     body_models_root: str
     options: tuple[tuple[str, Any], ...] = ()
+    layout: str = "native"  # sources.<name>.format
 
 
 FIXTURE_OPTIONS = "SYNTHETIC_OPTIONS.json"
@@ -51,7 +52,7 @@ def fixture_options(root: str | Path) -> dict[str, Any]:
 
 
 def read_item(task: ReadTask) -> list[NativeSequence]:
-    adapter = get_adapter(task.source, dict(task.options))
+    adapter = get_adapter(task.source, dict(task.options), task.layout)
     seqs = adapter.read(Path(task.root), task.item, BodyModels(task.body_models_root))
     for seq in seqs:
         check_sequence(seq)
