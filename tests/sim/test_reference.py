@@ -10,6 +10,7 @@ from tests.sim.conftest import BOX, BOX_FACES
 from tests.sim.walking import walking_clip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("family", ["smplh", "smplx"])
 def test_scene_poses_match_the_body_model(body_models_root, family):
     clip, frames = walking_clip(str(body_models_root))
