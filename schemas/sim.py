@@ -54,9 +54,9 @@ class SceneParams(_Section):
 
 
 class MPCParams(_Section):
-    samples: int = Field(24, ge=1, le=4096)
+    samples: int = Field(16, ge=1, le=4096)
     """Rollouts per control step (the nominal plan is always one of them)."""
-    horizon: int = Field(10, ge=1, le=60)
+    horizon: int = Field(15, ge=1, le=60)
     """Control steps looked ahead (1/30 s each)."""
     knots: int = Field(2, ge=1, le=60)
     """Perturbations are drawn at this many points of the horizon and linear between them

@@ -79,7 +79,7 @@ class PredictiveSampling:
         ctrl = np.repeat(targets, self.n_sub, axis=1)
         _, sensors = self.pool.rollout(self.model, self.datas, self.state[None], ctrl)
         # a step's sensors are read before its integration: the last substep's reading lags
-        # the frame by one timestep (2 ms at 450 Hz), far below the errors scored
+        # the frame by one timestep (3 ms at 300 Hz), far below the errors scored
         at_frames = sensors[:, self.n_sub - 1::self.n_sub].reshape(len(offsets), horizon, -1, 3)
         cost = tracking_cost(at_frames, ref.positions[frames], ref.contact[frames], self.params)
         best = int(np.argmin(cost))
