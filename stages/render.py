@@ -1,4 +1,5 @@
-"""`interact render <seq_id>`: an MP4 or GIF of one clip from any stage's shards."""
+"""`interact render <seq_id>`: an MP4 or GIF of one clip from any stage's shards;
+`interact render --predictions FILE`: one sample of a predictions file (`interact sample`'s)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ RELEASE_DEFAULT = "InterAct-X"   # captured + augmented: every released clip
 
 
 def render(
-    seq_id: str = typer.Argument(..., help="The clip, e.g. grab/s1_mug_drink_1_0 (see `interact inspect`)."),
+    seq_id: str | None = typer.Argument(None, help="The clip, e.g. grab/s1_mug_drink_1_0 (see `interact "
+                                        "inspect`); leave it out with --predictions."),
     in_dir: Path | None = typer.Option(None, "--in", help="A stage output folder holding the clip "
                                        "(default: data/release/InterAct-X, or --stage/--source)."),
     stage: str | None = typer.Option(None, "--stage", help="Read data/<stage>/<source>/ instead, e.g. markers."),
@@ -32,13 +34,29 @@ def render(
     every: int = typer.Option(1, min=1, help="Draw every n-th frame (the video then plays at fps/n unless --fps)."),
     supersample: int = typer.Option(2, min=1, max=4, help="Anti-aliasing: draw at n times the size and "
                                     "shrink (1 is about 3x faster, with jagged edges)."),
+    predictions: Path | None = typer.Option(None, "--predictions", help="Draw a predictions file's sample "
+                                            "instead (its 77 markers and its object), e.g. `interact sample`'s."),
+    sample: int = typer.Option(0, "--sample", min=0, help="With --predictions: which of its samples."),
+    release: Path | None = typer.Option(None, "--release", help="With --predictions: the release its samples "
+                                        "were cut from (default: data/release/<train.release>)."),
     params_path: Path = PARAMS_OPTION,
 ) -> None:
     """Render one clip (body mesh + object over a ground plane, camera following the person)
-    to MP4 or GIF. Software rendering: needs no display and no GPU."""
+    to MP4 or GIF; or, with --predictions, a generated sample (markers + object). Software
+    rendering: needs no display and no GPU."""
     if fps is not None and not fps > 0:  # `not >` also refuses nan
         fail(f"--fps {fps:g}: expected frames per second above 0 (leave it out for the clip's own rate)", 2)
     params = params_or_exit(params_path)
+    if predictions is not None:
+        if seq_id is not None or in_dir is not None or stage or source:
+            fail("--predictions draws the clip its file names, from --release: give no seq_id, --in, --stage "
+                 "or --source with it", 2)
+        _render_sample(params, predictions, sample, release, out, fps, size, frames, every, supersample)
+        return
+    if seq_id is None:
+        fail("give the clip to render (a seq_id, see `interact inspect`) or --predictions FILE", 2)
+    if release is not None or sample:
+        fail("--release and --sample go with --predictions", 2)
     folder = _folder(params, seq_id, in_dir, stage, source)
     try:
         reader = StageReader(folder)
@@ -61,17 +79,49 @@ def render(
     except BodyModelError as err:
         fail(str(err))
     rate = fps or geometry.fps / every
+    written = _write(geometry, View(width=width, height=height, supersample=supersample), None, out, rate,
+                     f"render {seq_id}")
+    console.print(f"render {seq_id}: {written} frames, {width}x{height} at {rate:g} fps -> {out}")
+
+
+def _render_sample(params, predictions: Path, sample: int, release: Path | None, out: Path | None,
+                   fps: float | None, size: str, frames: str | None, every: int, supersample: int) -> None:
+    from pipeline.bench.scoring.predictions import PredictionsError  # here: these load torch
+    from pipeline.render.predicted import read_sample, sample_caption, sample_geometry
+
+    release = release or stage_dir(params, "release", params.train.release)
+    width, height = _size(size)
+    out = out or predictions.with_name(f"{predictions.stem}-{sample}.mp4")
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        fail(f"--out {out}: expected a .mp4 or .gif file name")
+    try:
+        drawn = read_sample(predictions, release, sample)
+    except (PredictionsError, FileNotFoundError, OSError) as err:
+        fail(str(err))
+    name = f"{drawn.seq_id}@{drawn.start}"
+    idx = np.arange(*_window(frames, len(drawn.markers)))[::every]
+    if idx.size == 0:
+        fail(f"--frames {frames}: selects no frame of sample {sample} ({name}, {len(drawn.markers)} frames)")
+    rate = fps or drawn.fps / every
+    written = _write(sample_geometry(drawn, idx), View(width=width, height=height, supersample=supersample),
+                     sample_caption(drawn), out, rate, f"render {name}")
+    console.print(f"render {predictions} sample {sample} ({drawn.task} {name}, predicted "
+                  f"{' and '.join(drawn.predicted)}): {written} frames, {width}x{height} at {rate:g} fps -> {out}",
+                  highlight=False)
+
+
+def _write(geometry, view: View, caption: str | None, out: Path, rate: float, label: str) -> int:
+    """Draw ``geometry``'s frames into the video ``out`` under a progress bar; the frames written."""
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeRemainingColumn(), console=console, transient=True) as bar:
-        task = bar.add_task(f"render {seq_id}", total=len(idx))
+        task = bar.add_task(label, total=len(geometry.frames))
 
         def counted():
-            for image in render_clip(geometry, View(width=width, height=height, supersample=supersample)):
+            for image in render_clip(geometry, view, caption):
                 bar.advance(task)
                 yield image
 
-        written = write_video(counted(), out, rate)
-    console.print(f"render {seq_id}: {written} frames, {width}x{height} at {rate:g} fps -> {out}")
+        return write_video(counted(), out, rate)
 
 
 def _folder(params, seq_id: str, in_dir: Path | None, stage: str | None, source: str | None) -> Path:

@@ -1,4 +1,5 @@
-"""A small stage folder written by the tests themselves: SYNTHETIC bodies and one box."""
+"""A small stage folder written by the tests themselves: SYNTHETIC bodies and one box; a
+SYNTHETIC release and predictions files of its clips' own motion."""
 
 from __future__ import annotations
 
@@ -8,8 +9,12 @@ import numpy as np
 import pytest
 import trimesh
 
+from pipeline.bench.data import task_dataset
+from pipeline.bench.scoring.predictions import Predictions, write_predictions
 from pipeline.store import StageWriter
 from schemas.shards import FRAME_ARRAYS
+from tests.bench.data.factories import build_release, splits
+from tests.release.factories import Clip
 
 OBJECT_AT = np.array([0.8, 0.9, 0.5])   # the box's centre: at the body's left front, hand height
 
@@ -44,3 +49,29 @@ def write_stage(folder: Path, clips: list[tuple[str, int]], synthetic: bool = Tr
 @pytest.fixture(scope="session")
 def small_stage(tmp_path_factory) -> Path:
     return write_stage(tmp_path_factory.mktemp("render") / "stage", [("grab/walk_box_0", 8), ("grab/walk_box_1", 6)])
+
+
+PREDICTED_CLIPS = {"grab": [Clip("s1_mug_0", n_frames=70, splits=splits("train")),
+                            Clip("s1_mug_1", n_frames=40, splits=splits("test")),
+                            Clip("s1_mug_2", n_frames=130, splits=splits("test"))]}
+
+
+@pytest.fixture(scope="session")
+def predicted_release(tmp_path_factory) -> Path:
+    """A SYNTHETIC release (random-walk clips, tests/bench/data/factories.py) whose clips predictions name."""
+    return build_release(tmp_path_factory.mktemp("render-predicted"), PREDICTED_CLIPS) / "InterAct"
+
+
+def truth_file(release, folder, task: str, groups: tuple[str, ...], n: int = 2, text: bool = False):
+    """A predictions file of the first ``n`` test samples of ``task`` holding the release's own values
+    of ``groups`` (metres, sample frame): what a perfect model writes. Returns (path, dataset)."""
+    dataset = task_dataset(task, release, "test", normalisation=None)
+    raw = [dataset.raw_sample(i)[0] for i in range(n)]
+    samples = dataset.samples[:n]
+    predictions = Predictions(task, tuple(dataset.clips[c]["seq_id"] for c, _, _ in samples),
+                              np.array([s for _, s, _ in samples]),
+                              {g: np.stack([r[g] for r in raw]) for g in groups},
+                              tuple(f"SYNTHETIC text {i}" for i in range(n)) if text else None)
+    path = folder / f"{task}.npz"
+    write_predictions(path, predictions)
+    return path, dataset
