@@ -5,7 +5,7 @@ The stage process saves each sequence's result as it arrives in the stage's work
 ``.<out>.resume/`` beside the output folder (outside it: DVC removes a stage's outputs
 before it runs the stage, and the output is replaced whole at commit). A rerun whose
 fingerprint is the same (`run_fingerprint`: stage, source, the input folder's files, the
-tasks' settings, the code of the worker's packages) loads those results instead of running
+tasks' settings, the code the worker runs) loads those results instead of running
 them; with any other fingerprint the folder is emptied first. After the output is committed
 the folder is removed. Each checkpoint is written whole (a temporary name, then a rename),
 so a kill mid-write leaves no half of one.
@@ -19,22 +19,23 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import importlib
 import json
 import os
 import pickle
 import shutil
-import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from pipeline.dag.code_deps import import_closure
+
 RESUME_MARK = ".resume"
 FINGERPRINT_FILE = "fingerprint.json"
 CHECKPOINT_SUFFIX = ".pkl"
 TMP_MARK = ".tmp-"
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
 def resume_dir(out_dir: str | os.PathLike) -> Path:
@@ -94,41 +95,29 @@ def folder_files(folder: str | os.PathLike) -> list[tuple[str, int, int]]:
     return out
 
 
-def package_code(modules: Iterable[str]) -> dict[str, str]:
-    """Top-level package of each of ``modules`` (imported module names) -> sha256 over the
-    names and bytes of all the package's ``.py`` files (a fix to the code that made the
-    checkpoints makes them stale). The package's folder is found from the module's file, the
-    same however the process imported it."""
-    roots: dict[str, Path] = {}
-    for name in modules:
-        module = sys.modules.get(name) or importlib.import_module(name)
-        file = getattr(module, "__file__", None)
-        if file is None:
-            continue
-        path = Path(file).resolve()
-        depth = name.count(".") + (path.name == "__init__.py")
-        roots[name.split(".")[0]] = path.parents[depth - 1] if depth else path
-    digests = {}
-    for top, root in sorted(roots.items()):
-        h = hashlib.sha256()
-        for path in sorted(root.rglob("*.py")) if root.is_dir() else [root]:
-            h.update(path.relative_to(root.parent).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
-        digests[top] = h.hexdigest()
-    return digests
+def code_digest(modules: Iterable[str], root: Path = PROJECT_ROOT) -> str:
+    """sha256 over the names and bytes of every project file that importing ``modules`` runs
+    (`pipeline.dag.code_deps.import_closure`, the files a stage's code deps in dvc.yaml
+    cover): a fix to the code that made the checkpoints makes them stale, an edit elsewhere
+    does not. Found statically, so the same in every process however it was started."""
+    h = hashlib.sha256()
+    for path in sorted(import_closure(modules, root)):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
 
 
 def run_fingerprint(stage: str, source: str, in_dir: str | os.PathLike, worker: Callable, config: Any
                     ) -> dict[str, str]:
     """What decides a stage's per-sequence results, part name -> sha256: ``stage`` and
     ``source``, ``input`` (the input folder's files, `folder_files`), ``worker`` (its name),
-    ``settings`` (the tasks' config, `canonical`) and ``code`` (the packages of the worker,
-    of this library and of the settings' types, `package_code`)."""
+    ``settings`` (the tasks' config, `canonical`) and ``code`` (what the worker's module,
+    the stage loop and the settings' types import, `code_digest`)."""
     worker_module = getattr(worker, "__module__", None) or type(worker).__module__
-    modules = {worker_module, __name__}
+    modules = {worker_module, "pipeline.exec.stage_loop"}
     settings = canonical(config, modules)
     parts = {"stage": [stage, source], "input": folder_files(in_dir),
              "worker": f"{worker_module}.{getattr(worker, '__qualname__', repr(worker))}", "settings": settings,
-             "code": package_code(modules)}
+             "code": code_digest(modules)}
     return {k: hashlib.sha256(json.dumps(v, sort_keys=True).encode()).hexdigest() for k, v in sorted(parts.items())}
 
 

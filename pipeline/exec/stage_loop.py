@@ -11,9 +11,10 @@ may not replace (`pipeline.store.output`). A damaged input shard stops the stage
 ``on_error`` says (it is not a bad item: rebuild the shard); a stage whose every input
 item is rejected commits nothing (`NothingWritten`).
 
-Resumable (`pipeline.exec.resume`): each sequence's result is checkpointed as it arrives;
-a rerun after a kill loads the finished sequences and runs only the rest, and writes the
-same bytes as an uninterrupted run (results are written in input order either way).
+Resumable where the stage asks (``resume``; the long stages, correct and augment, through
+`pipeline.optim.clip_stage`): each sequence's result is checkpointed as it arrives; a rerun
+after a kill loads the finished sequences and runs only the rest, and writes the same bytes
+as an uninterrupted run (results are written in input order either way).
 """
 
 from __future__ import annotations
@@ -88,7 +89,7 @@ def run_sequence_stage(
     skip: dict[str, str] | None = None,
     tables: dict[str, pa.Table] | None = None,
     force: bool = False,
-    resume: bool = True,
+    resume: bool = False,
 ) -> StageWriter:
     """Run ``worker`` over every sequence of ``in_dir`` and write ``out_dir``.
 
@@ -185,4 +186,4 @@ def copy_with_columns(stage: str, source: str, in_dir: Path, out_dir: Path, colu
     unchanged, so workers would only add pickling of ``columns``."""
     return run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir,
                               worker=add_columns_worker, executor=SerialExecutor(progress=progress),
-                              config=columns, on_error="fail", tables=tables, force=force, resume=False)
+                              config=columns, on_error="fail", tables=tables, force=force)

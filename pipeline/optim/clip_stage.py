@@ -79,7 +79,8 @@ def run_clip_stage(params: Params, stage: str, source: str, in_dir: Path, out_di
                    force: bool = False) -> tuple[StageWriter, list[dict]]:
     """Run ``worker`` (which calls `load_clip`) over ``in_dir`` into ``out_dir``, each task
     with the `ClipConfig` of ``section`` (the stage's params section); ``force`` lets it
-    replace another stage's output folder. Returns the writer and the rows written.
+    replace another stage's output folder. Resumable: a rerun after a kill runs only the
+    clips left (`pipeline.exec.resume`). Returns the writer and the rows written.
 
     Raises FileNotFoundError (no input), `MissingAssets`, and what `run_sequence_stage`
     raises (`StageFailed`, `StageRefused`)."""
@@ -87,5 +88,5 @@ def run_clip_stage(params: Params, stage: str, source: str, in_dir: Path, out_di
     derived = derived_config(params, reader, check_object_assets(reader, in_dir, stage))
     writer = run_sequence_stage(stage=stage, source=source, in_dir=in_dir, out_dir=out_dir, worker=worker,
                                 executor=executor, config=ClipConfig(derived, section, params.seed),
-                                on_error=params.on_error, force=force)
+                                on_error=params.on_error, force=force, resume=True)
     return writer, StageReader(out_dir).index.to_pylist()

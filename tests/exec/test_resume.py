@@ -69,7 +69,7 @@ def stage_input(tmp_path) -> Path:
 
 def _run(src: Path, out: Path, worker, factor: float = 2.0):
     return run_sequence_stage(stage="correct", source="grab", in_dir=src, out_dir=out, worker=worker,
-                              executor=SerialExecutor(progress=False), config=Scale(factor))
+                              executor=SerialExecutor(progress=False), config=Scale(factor), resume=True)
 
 
 def test_a_stopped_stage_reruns_only_the_rest_and_writes_the_same_bytes(stage_input, tmp_path, capsys):
