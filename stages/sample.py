@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import re
+import shlex
 from pathlib import Path
 
 import typer
@@ -150,3 +151,5 @@ def sample(
     given = f"{text!r}" if text is not None else f"action {action!r}" if action is not None else "its motion"
     console.print(f"sample {task}: {given} on {row['object']} (clip {row['seq_id']} from frame {begin}, {n} of "
                   f"{dataset.spec.length} frames, {dataset.split} split) -> {out} {elapsed()}", highlight=False)
+    console.print(f"look at it: interact render --predictions {shlex.quote(str(out))} --release "
+                  f"{shlex.quote(str(release))} --out {shlex.quote(str(out.with_suffix('.mp4')))}", highlight=False)
