@@ -23,19 +23,17 @@ import json
 import os
 import pickle
 import shutil
+import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pipeline.dag.code_deps import import_closure
-
 RESUME_MARK = ".resume"
 FINGERPRINT_FILE = "fingerprint.json"
 CHECKPOINT_SUFFIX = ".pkl"
 TMP_MARK = ".tmp-"
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
 def resume_dir(out_dir: str | os.PathLike) -> Path:
@@ -95,14 +93,26 @@ def folder_files(folder: str | os.PathLike) -> list[tuple[str, int, int]]:
     return out
 
 
-def code_digest(modules: Iterable[str], root: Path = PROJECT_ROOT) -> str:
-    """sha256 over the names and bytes of every project file that importing ``modules`` runs
-    (`pipeline.dag.code_deps.import_closure`, the files a stage's code deps in dvc.yaml
-    cover): a fix to the code that made the checkpoints makes them stale, an edit elsewhere
-    does not. Found statically, so the same in every process however it was started."""
+def code_digest(modules: Iterable[str]) -> str:
+    """sha256 over the names and bytes of every ``.py`` file of the top-level packages of
+    ``modules`` (imported module names; ``pipeline``, ``stages``, ``schemas``): a fix to the
+    code that made the checkpoints makes them stale. Whole packages, where the stage runs a
+    part of them: which modules a process has imported depends on how it was started, and an
+    edit anywhere in them only costs a fresh start. A package's folder is found from the
+    module's file, the same however the process imported it."""
+    roots: dict[str, Path] = {}
+    for name in modules:
+        module = sys.modules.get(name)
+        file = getattr(module, "__file__", None)
+        if file is None:
+            continue
+        path = Path(file).resolve()
+        depth = name.count(".") + (path.name == "__init__.py")
+        roots[name.split(".")[0]] = path.parents[depth - 1] if depth else path
     h = hashlib.sha256()
-    for path in sorted(import_closure(modules, root)):
-        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    for top, root in sorted(roots.items()):
+        for path in sorted(root.rglob("*.py")) if root.is_dir() else [root]:
+            h.update(f"{top}:{path.relative_to(root).as_posix()}".encode() + b"\0" + path.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -110,8 +120,8 @@ def run_fingerprint(stage: str, source: str, in_dir: str | os.PathLike, worker: 
                     ) -> dict[str, str]:
     """What decides a stage's per-sequence results, part name -> sha256: ``stage`` and
     ``source``, ``input`` (the input folder's files, `folder_files`), ``worker`` (its name),
-    ``settings`` (the tasks' config, `canonical`) and ``code`` (what the worker's module,
-    the stage loop and the settings' types import, `code_digest`)."""
+    ``settings`` (the tasks' config, `canonical`) and ``code`` (the packages of the
+    worker, of the stage loop and of the settings' types, `code_digest`)."""
     worker_module = getattr(worker, "__module__", None) or type(worker).__module__
     modules = {worker_module, "pipeline.exec.stage_loop"}
     settings = canonical(config, modules)
