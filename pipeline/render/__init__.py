@@ -2,7 +2,9 @@
 
 `raster` (triangles -> pixels), `camera` (pinhole camera, follow path), `frame` (one
 picture of meshes over the ground), `scene` (a clip's posed meshes from any stage's
-shards), `clip` (the frames of a clip), `video` (MP4 / GIF).
+shards), `clip` (the frames of a clip), `video` (MP4 / GIF); `markers` (the 77 markers as
+spheres and bones) and `predicted` (a predictions file's sample as a clip to draw; imported
+from there, as it loads the benchmark's datasets).
 """
 
 from pipeline.render.camera import Camera
