@@ -26,7 +26,9 @@ executor:
   workers: 3              # processes in flight: the fixture's 3 clips per source then run at once on this
                           # 2-core CI machine (with 2, the third clip ran alone on one core); on a big
                           # build, the number of cores
-  address: null           # Ray cluster address when kind: ray
+  address: null           # kind: ray. null (or local): start a local Ray of `workers` CPUs;
+                          # auto: join the cluster this machine belongs to (`ray start`);
+                          # host:port or ray://host:port: join that cluster (it has its own CPUs)
   progress: true
 
 synth:                    # the SYNTHETIC fixture build (never touches your real folders)

@@ -51,7 +51,10 @@ class ExecutorParams(_Section):
     workers: int = Field(2, ge=1, le=4096)
     """Parallel workers (processes, or Ray CPUs)."""
     address: str | None = None
-    """Ray cluster address (kind: ray); null starts a local Ray."""
+    """Ray cluster address (kind: ray): null or ``local`` starts a local Ray of ``workers`` CPUs;
+    ``auto`` joins the running cluster of this machine; ``host:port`` / ``ray://host:port`` joins
+    that one. Each task takes the stage's torch threads as CPUs and, where the stage's
+    ``device`` is cuda and the cluster has GPUs, one GPU."""
     progress: bool = True
     """Show a progress bar on per-sequence loops."""
 
