@@ -18,16 +18,7 @@ stages:
       - pipeline/render
       - pipeline/store
       - pipeline/synth
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -54,16 +45,7 @@ stages:
       - pipeline/render
       - pipeline/store
       - pipeline/synth
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -83,16 +65,7 @@ stages:
       - pipeline/optim/__init__.py
       - pipeline/optim/hand_limits.py
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -111,16 +84,7 @@ stages:
       - pipeline/exec
       - pipeline/release
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -156,16 +120,7 @@ stages:
       - pipeline/release
       - pipeline/render
       - pipeline/store
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/card.py
       - stages/cli.py
@@ -198,16 +153,7 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -247,16 +193,7 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -289,16 +226,7 @@ stages:
       - pipeline/release
       - pipeline/store
       - pipeline/text
-      - schemas/__init__.py
-      - schemas/agree.py
-      - schemas/annotate.py
-      - schemas/bench.py
-      - schemas/optim.py
-      - schemas/params.py
-      - schemas/release.py
-      - schemas/section.py
-      - schemas/shards.py
-      - schemas/split.py
+      - schemas
       - stages/__init__.py
       - stages/cli.py
       - stages/common.py
@@ -316,3 +244,37 @@ stages:
     plots:
       - ${train.log_dir}/plots/metrics:
           x: step
+
+  imitate:                         # the clips of imitate.clips tracked in MuJoCo, raw vs corrected, PD vs MPC
+    cmd: interact imitate
+    deps:
+      - ${data_dir}/release/${imitate.release}
+      - ${data_dir}/markers/behave   # the raw clips' sources (imitate.raw / <source> of each clip)
+      - ${data_dir}/markers/chairs
+      - ${data_dir}/markers/grab
+      - ${data_dir}/markers/omomo
+      - ${body_models.root}
+      - pipeline/__init__.py
+      - pipeline/body/__init__.py
+      - pipeline/body/models.py
+      - pipeline/exec
+      - pipeline/geometry/__init__.py
+      - pipeline/geometry/rotations.py
+      - pipeline/io
+      - pipeline/release/__init__.py
+      - pipeline/release/files.py
+      - pipeline/sim
+      - pipeline/store
+      - schemas
+      - stages/__init__.py
+      - stages/cli.py
+      - stages/common.py
+      - stages/imitate.py
+    params:
+      - data_dir
+      - body_models.root
+      - imitate
+    outs:
+      - ${imitate.out}
+    metrics:
+      - ${imitate.metrics}         # cached, as the other benchmarks': `dvc exp show` compares runs

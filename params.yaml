@@ -238,3 +238,40 @@ train:                             # the generator of the param task: trained, i
   evaluator: data/evaluator/checkpoint.pt   # the evaluator stage's, for the text metrics (t2i, a2i)
   out: data/generator              # checkpoint.pt (resumed when its settings match), predictions.npz
   log_dir: metrics/train           # DVCLive: plots/metrics/train/<loss, group>.tsv
+
+imitate:                           # physics-based imitation in MuJoCo (CPU): PD / sampling-MPC trackers
+  release: InterAct                # corrected clips: data/release/<release>
+  raw: data/markers                # raw clips (before correction): data/markers/<source>, same seq_ids
+  clips:                           # seq_ids tracked (the paper used four); fixture clips of four sources
+    - behave/Date03_Sub03_boxlarge_hand_0
+    - chairs/0002_0
+    - grab/s1_mug_drink_1_0        # a mug held in the hand: the one-sphere hand cannot hold it
+    - omomo/sub5_trashcan_001_0
+  max_frames: 60                   # frames tracked per clip from its start (CI: short clips)
+  controllers: [pd, mpc]           # open-loop PD (the lower bound) and predictive-sampling MPC
+  body_error_limit: 0.5            # termination: mean key-body error (m)
+  object_error_limit: 0.5          # termination: object position error (m)
+  body_accuracy: 0.1               # per-frame accuracy: body error below (m) ...
+  object_accuracy: 0.2             # ... and object error below (m)
+  scene:
+    timestep: 0.0033333333333333335  # 1/300 s: 10 steps per 30 Hz control step
+    body_density: 1000.0
+    object_density: 500.0          # object mass = density x hull volume
+    friction: 0.9
+    collision: hull                # hull | coacd (the sim extra)
+    coacd_threshold: 0.05
+    armature: 0.02
+    # gains: per part kp/kd, default the published SMPL-humanoid table (schemas/sim.py)
+  mpc:
+    samples: 16                    # rollouts per control step
+    horizon: 15                    # control steps looked ahead (1/2 s)
+    knots: 2                       # perturbations linear between this many points of the horizon
+    noise: 0.05                    # rad
+    threads: 2                     # mujoco.rollout C threads
+    body_weight: 1.0
+    object_weight: 1.0
+    contact_weight: 1.0
+    contact_distance: 0.1
+    seed: 0
+  out: data/imitate
+  metrics: metrics/imitate.json

@@ -18,6 +18,7 @@ from schemas.annotate import AnnotateParams
 from schemas.bench import EvaluateParams, EvaluatorParams, TrainParams
 from schemas.optim import AugmentParams, CorrectParams, FilterParams, HandLimitsParams
 from schemas.section import _Section
+from schemas.sim import ImitateParams
 from schemas.split import SplitParams
 
 SOURCE_NAMES = ("grab", "behave", "intercap", "chairs", "hodome", "omomo", "imhd")
@@ -186,6 +187,7 @@ class Params(_Section):
     evaluator: EvaluatorParams = EvaluatorParams()
     evaluate: EvaluateParams = EvaluateParams()
     train: TrainParams = TrainParams()
+    imitate: ImitateParams = ImitateParams()
 
     @field_validator("sources")
     @classmethod

@@ -41,6 +41,8 @@ COMMANDS: dict[str, tuple[str, str, str | None]] = {
     "evaluate": ("stages.evaluate", "evaluate", BENCH),
     "train": ("stages.train", "train", BENCH),
     "sample": ("stages.sample", "sample", BENCH),
+    "imitate": ("stages.imitate", "imitate", BENCH),
+    "export-sim": ("stages.export_sim", "export_sim", BENCH),
     "render": ("stages.render", "render", TOOLS),
     "export": ("stages.export", "app", TOOLS),
     "dag": ("stages.dag_cmd", "app", TOOLS),

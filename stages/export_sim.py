@@ -27,10 +27,9 @@ def export_sim(
     from pipeline.sim.mjcf import SimModelError
     from pipeline.sim.reference import ReferenceError
     from pipeline.store import StageReader
-    from schemas.sim import ImitateParams
 
     p = params_or_exit(params_path)
-    section = getattr(p, "imitate", None) or ImitateParams()
+    section = p.imitate
     release = release or stage_dir(p, "release", section.release)
     out = out or p.data_dir / "export-sim" / seq_id
     try:

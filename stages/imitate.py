@@ -29,13 +29,6 @@ from stages.common import (
 VARIANTS = ("raw", "corrected")
 
 
-def imitate_params(params):
-    """The ``imitate`` section (its defaults while params.yaml has none)."""
-    from schemas.sim import ImitateParams
-
-    return getattr(params, "imitate", None) or ImitateParams()
-
-
 def imitate(
     release: Path | None = typer.Option(None, "--release", help="Corrected clips: a release folder (default "
                                         "data/release/<imitate.release>)."),
@@ -66,7 +59,7 @@ def imitate(
     from pipeline.store.errors import StageRefused
 
     p = params_or_exit(params_path)
-    section = imitate_params(p)
+    section = p.imitate
     release = release or stage_dir(p, "release", section.release)
     raw = raw or section.raw
     clips = clips or section.clips

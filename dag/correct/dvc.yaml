@@ -26,16 +26,7 @@ stages:
         - pipeline/optim
         - pipeline/quality
         - pipeline/store
-        - schemas/__init__.py
-        - schemas/agree.py
-        - schemas/annotate.py
-        - schemas/bench.py
-        - schemas/optim.py
-        - schemas/params.py
-        - schemas/release.py
-        - schemas/section.py
-        - schemas/shards.py
-        - schemas/split.py
+        - schemas
         - stages/__init__.py
         - stages/cli.py
         - stages/common.py
