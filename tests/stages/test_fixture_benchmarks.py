@@ -69,3 +69,18 @@ def test_a_second_run_gives_the_same_figures_to_the_last_digit(tmp_path):
     assert scored.returncode == 0, scored.stderr[-3000:]
     first, second = _json(GROUND_TRUTH), json.loads((tmp_path / "gt.json").read_text())
     assert second["metrics"] == first["metrics"] and second["n_samples"] == first["n_samples"]
+
+
+def test_imitation_ran_in_the_build_and_mpc_beats_open_loop_pd():
+    """The imitate stage of the fixture `dvc repro` (issue: MPC's success rate beats open-loop
+    PD on the fixture release). SYNTHETIC clips: a check of the trackers, not a benchmark."""
+    doc = _json(REPO / PARAMS["imitate"]["metrics"])
+    assert doc["synthetic"] is True
+    for variant in ("raw", "corrected"):
+        pd, mpc = doc["imitation"][variant]["pd"], doc["imitation"][variant]["mpc"]
+        print(f"\nimitate {variant} (SYNTHETIC, {mpc['clips']} clips x {doc['max_frames']} frames): success "
+              f"MPC {mpc['success_rate']:.2f} vs PD {pd['success_rate']:.2f}, body error {mpc['body_error_mm']:.0f} "
+              f"vs {pd['body_error_mm']:.0f} mm")
+        assert mpc["clips"] == pd["clips"] == len(PARAMS["imitate"]["clips"])
+        assert mpc["failed"] == pd["failed"] == 0  # every clip's model compiled and was tracked
+        assert mpc["success_rate"] > pd["success_rate"]
