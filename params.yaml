@@ -261,6 +261,7 @@ imitate:                           # physics-based imitation in MuJoCo (CPU): PD
     collision: hull                # hull | coacd (the sim extra)
     coacd_threshold: 0.05
     armature: 0.02
+    adhesion_gain: 100.0           # N, each hand's grip (adhesion) while the reference hand touches the object
     # gains: per part kp/kd, default the published SMPL-humanoid table (schemas/sim.py)
   mpc:
     samples: 16                    # rollouts per control step

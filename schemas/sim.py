@@ -43,6 +43,12 @@ class SceneParams(_Section):
     """coacd's concavity threshold (smaller: more, tighter parts)."""
     armature: float = Field(0.02, ge=0)
     """Rotor inertia added to every hinge (kg m^2): keeps stiff PD on light limbs stable."""
+    adhesion_gain: float = Field(100.0, ge=0)
+    """Grip of each hand without fingers: an adhesion actuator on the wrist body pulls the
+    object onto the hand through their contacts with up to this force (N) while the
+    reference hand touches the object (control 1), none while it is away (0). 100 N holds the
+    heaviest objects carried in one hand in the fixture (about 1.7 kg: 17 N of weight) against
+    a sideways contact (friction 0.9) with margin for the hand's swing; 0 switches grip off."""
     gains: dict[str, Gain] = Field(default_factory=_gains)
     """PD gains per body part (every part of ``PARTS``)."""
 

@@ -16,12 +16,13 @@ from pipeline.sim.reference import Reference, positions_of
 
 class Controller(Protocol):
     def control(self, data: mujoco.MjData, step: int) -> np.ndarray:
-        """The PD targets (nu,) held from frame ``step`` to frame ``step + 1``."""
+        """The controls (nu,) held from frame ``step`` to frame ``step + 1``: PD targets (63), then
+        the hands' adhesion (2)."""
 
 
 @dataclass(frozen=True)
 class Episode:
-    """targets (K,nu) the PD targets applied per control step; positions (K+1,23,3) the
+    """targets (K,nu) the controls applied per control step (PD targets, hands' adhesion); positions (K+1,23,3) the
     simulated key-body / object positions at frames 0..K; unstable: why the simulation was
     stopped as diverged (None if it was not)."""
 
@@ -82,7 +83,8 @@ def run_episode(model: mujoco.MjModel, reference: Reference, controller: Control
 
 
 class OpenLoopPD:
-    """The lower bound: the reference's own hinge angles as PD targets, no feedback."""
+    """The lower bound: the reference's own hinge angles as PD targets and its hand contacts as
+    grip, no feedback."""
 
     def __init__(self, reference: Reference):
         self.reference = reference

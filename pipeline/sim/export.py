@@ -5,7 +5,8 @@ from: the MJCF scene and its reference motion.
   of its timesteps;
 - ``reference.npz``: ``qpos`` (T,nq) / ``qvel`` (T,nv) of the scene per frame (humanoid free
   joint: position, wxyz quaternion; 63 hinges in MuJoCo's joint order; the object's free joint),
-  ``pd_targets`` (T,63) in actuator order, ``key_positions`` (T,23,3) of ``key_bodies``,
+  ``pd_targets`` (T,65) in actuator order (63 hinges, then the left / right hand's adhesion: 1
+  while the reference hand touches the object), ``key_positions`` (T,23,3) of ``key_bodies``,
   ``contact`` (T,2) left / right hand near the object, ``fps``, and the names of ``joints``
   (qpos order), ``actuators`` and ``key_bodies``;
 - ``meta.json``: seq_id, body model, gender, object, mass, frames, whether the data is SYNTHETIC.

@@ -1,6 +1,6 @@
 """The MJCF scene of one clip: the humanoid of a body model and shape (bodies at the skeleton's
-joints, three limited hinges each, PD position actuators with per-part gains), the object as a
-free body with convex collision and a mass from its volume, and the ground plane.
+joints, three limited hinges each, PD position actuators with per-part gains, then an adhesion
+actuator on each hand: the fingerless hand's grip), the object as a free body with convex collision and a mass from its volume, and the ground plane.
 
 World frame as the release's: y up, metres, ground at y = 0 (gravity along -y). Sensors: the
 world position of the 22 body joints, then of the object's centre (`SENSORS`).
@@ -33,6 +33,10 @@ LIMITS = {
 }
 AXES = ("x", "y", "z")
 SENSORS = (*BODY_JOINTS, "object")
+# the hands that grip, in the order of the reference's contact columns (left, right): their
+# adhesion actuators follow the 63 hinge actuators
+GRIP_BODIES = ("left_wrist", "right_wrist")
+N_HINGE_ACTUATORS = 3 * (N_BODY - 1)
 # humanoid geoms touch the ground and the object, not each other (the skinned shapes overlap
 # at rest); the object touches the ground and the humanoid
 CONTACT = {"humanoid": (2, 1), "ground": (1, 2), "object": (1, 3)}
@@ -134,6 +138,9 @@ def scene_xml(skeleton: RestSkeleton, shape: ObjectShape, scene: SceneParams, mo
             joint = f"{BODY_JOINTS[j]}_{axis}"
             ET.SubElement(actuators, "position", name=joint, joint=joint, kp=f"{gain.kp:g}", kv=f"{gain.kd:g}",
                           inheritrange="1")
+    for name in GRIP_BODIES:
+        ET.SubElement(actuators, "adhesion", name=f"{name}_adhesion", body=name, gain=f"{scene.adhesion_gain:g}",
+                      ctrlrange="0 1")
     sensors = ET.SubElement(root, "sensor")
     for name in SENSORS:
         ET.SubElement(sensors, "framepos", name=f"{name}_pos", objtype="xbody", objname=name)
@@ -150,9 +157,9 @@ def compile_scene(xml: str, what: str = "scene") -> mujoco.MjModel:
 
 
 def hinge_addresses(model: mujoco.MjModel) -> np.ndarray:
-    """(nu,) the qpos address of each actuator's hinge: actuators follow the body model's joint
-    order (x, y, z per joint), MuJoCo numbers joints depth-first through the body tree."""
-    return model.jnt_qposadr[model.actuator_trnid[:, 0]].copy()
+    """(63,) the qpos address of each hinge actuator's joint: actuators follow the body model's
+    joint order (x, y, z per joint), MuJoCo numbers joints depth-first through the body tree."""
+    return model.jnt_qposadr[model.actuator_trnid[:N_HINGE_ACTUATORS, 0]].copy()
 
 
 def free_address(model: mujoco.MjModel, name: str) -> int:

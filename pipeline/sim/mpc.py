@@ -1,7 +1,8 @@
 """Sampling-based model-predictive tracking (MuJoCo MPC's "predictive sampling") on CPU threads:
 at each control step perturb the nominal PD-target offsets over a short horizon, roll every
 candidate out with `mujoco.rollout`, keep the cheapest by a body + object + contact tracking
-cost, apply its first step and shift it into the next step's nominal."""
+cost, apply its first step and shift it into the next step's nominal. The hands' adhesion is held
+at the reference's contact indicator in every candidate."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 from mujoco import rollout
 
 from pipeline.sim.episode import substeps
+from pipeline.sim.mjcf import N_HINGE_ACTUATORS
 from pipeline.sim.reference import HANDS, Reference
 from pipeline.sim.skeleton import N_BODY
 from schemas.sim import MPCParams
@@ -56,7 +58,8 @@ class PredictiveSampling:
         self.pool.close()
 
     def candidates(self, horizon: int) -> np.ndarray:
-        """(K,horizon,nu) PD-target offsets: the nominal, no offset at all, and K-2 perturbations."""
+        """(K,horizon,nu) control offsets: the nominal, no offset at all, and K-2 perturbations of
+        the PD targets (the adhesion columns stay 0: grip is the reference's)."""
         k = self.params.samples
         nominal = self.nominal[:horizon]
         knots = min(self.params.knots, horizon)
@@ -67,6 +70,7 @@ class PredictiveSampling:
             hi = np.minimum(lo + 1, knots - 1)
             w = (at - lo)[None, :, None]
             noise = noise[:, lo] * (1 - w) + noise[:, hi] * w
+        noise[..., N_HINGE_ACTUATORS:] = 0.0  # the grip follows the reference's contacts, never sampled
         return np.concatenate([nominal[None], np.zeros((1, horizon, self.model.nu)), nominal + noise])[:k]
 
     def control(self, data: mujoco.MjData, step: int) -> np.ndarray:

@@ -12,7 +12,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from pipeline.geometry.rotations import axis_angle_to_quaternion
-from pipeline.sim.mjcf import SENSORS, free_address, hinge_addresses
+from pipeline.sim.mjcf import GRIP_BODIES, N_HINGE_ACTUATORS, SENSORS, free_address, hinge_addresses
 from pipeline.sim.skeleton import N_BODY, RestSkeleton
 
 FRAME_ARRAYS = ("body/transl", "body/global_orient", "body/body_pose", "object/rotation", "object/translation")
@@ -26,7 +26,8 @@ class ReferenceError(ValueError):
 @dataclass(frozen=True)
 class Reference:
     """qpos (T,nq) the scene's joint positions per frame; qvel (T,nv) their finite differences;
-    targets (T,nu) hinge angles clipped into the actuators' ranges; positions (T,23,3) the world
+    targets (T,nu) the controls that replay it: 63 hinge angles clipped into the actuators'
+    ranges, then the two hands' grip (adhesion 1 where ``contact``, else 0); positions (T,23,3) the world
     positions of the 22 body joints and the object's centre; contact (T,2) left / right hand
     within ``contact_distance`` of the object's surface; fps."""
 
@@ -121,15 +122,17 @@ def build_reference(model: mujoco.MjModel, skeleton: RestSkeleton, frames: dict[
                     where: str = "clip") -> Reference:
     """The `Reference` of a clip's frames in a compiled scene of ``skeleton`` (`scene_xml`)."""
     check_frames(frames, where)
-    if model.nq != 77 or model.nu != 63 or N_BODY != 22:
-        raise ReferenceError(f"{where}: a scene of nq {model.nq}, nu {model.nu}; expected scene_xml's 77 / 63")
+    nu = N_HINGE_ACTUATORS + len(GRIP_BODIES)
+    if model.nq != 77 or model.nu != nu or N_BODY != 22:
+        raise ReferenceError(f"{where}: a scene of nq {model.nq}, nu {model.nu}; expected scene_xml's 77 / {nu}")
     qpos = reference_qpos(model, skeleton, frames)
     qvel = np.zeros((len(qpos), model.nv))
     for t in range(len(qpos) - 1):
         mujoco.mj_differentiatePos(model, qvel[t], 1.0 / fps, qpos[t], qpos[t + 1])
     qvel[-1] = qvel[-2]
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    targets = np.clip(qpos[:, hinge_addresses(model)], lo, hi)
+    lo, hi = model.actuator_ctrlrange[:N_HINGE_ACTUATORS].T
     positions = positions_of(model, qpos)
     contact = hand_contact(positions, object_vertices, frames, contact_distance)
+    # grip only while the reference hand touches the object: a tracker cannot glue a free object
+    targets = np.concatenate([np.clip(qpos[:, hinge_addresses(model)], lo, hi), contact.astype(np.float64)], 1)
     return Reference(qpos, qvel, targets, positions, contact, fps)

@@ -73,7 +73,7 @@ def test_imitate_tracks_raw_and_corrected_and_reports_the_failed_clip(shards, bo
             assert m["clips"] == 1 and m["failed"] == 1 and m["unstable"] == 0
             assert 0 <= m["success_rate"] <= 1 and m["body_error_mm"] > 0
             targets = np.load(out / variant / controller / "synth__walk.npz")["pd_targets"]
-            assert targets.shape[1] == 63 and 1 <= len(targets) <= FRAMES - 1
+            assert targets.shape[1] == 63 + 2 and 1 <= len(targets) <= FRAMES - 1
             assert (out / "renders" / variant / controller / "synth__walk.png").stat().st_size > 1000
     rows = json.loads((out / "results.json").read_text())
     flat = [r for r in rows if r["seq_id"] == "synth/flat"]

@@ -19,9 +19,16 @@ from tests.sim.conftest import BOX
 def test_scene_compiles_with_a_limited_actuated_hinge_per_axis(scene):
     model = mujoco.MjModel.from_xml_string(scene.xml)
     assert model.nbody == 1 + len(BODY_JOINTS) + 1  # world, humanoid, object
-    assert model.nu == 63 and model.njnt == 2 + 63
-    assert model.jnt_limited[model.actuator_trnid[:, 0]].all()
-    np.testing.assert_allclose(model.actuator_ctrlrange, model.jnt_range[model.actuator_trnid[:, 0]])
+    assert model.nu == 63 + 2 and model.njnt == 2 + 63
+    hinges = model.actuator_trnid[:63, 0]
+    assert (model.actuator_trntype[:63] == mujoco.mjtTrn.mjTRN_JOINT).all() and model.jnt_limited[hinges].all()
+    np.testing.assert_allclose(model.actuator_ctrlrange[:63], model.jnt_range[hinges])
+    # the hands' grip: adhesion on the wrist bodies, switched 0..1, force up to the gain
+    grip = [model.actuator(f"{hand}_adhesion").id for hand in ("left_wrist", "right_wrist")]
+    assert grip == [63, 64] and (model.actuator_trntype[grip] == mujoco.mjtTrn.mjTRN_BODY).all()
+    assert [model.body(int(b)).name for b in model.actuator_trnid[grip, 0]] == ["left_wrist", "right_wrist"]
+    np.testing.assert_allclose(model.actuator_ctrlrange[grip], [[0, 1], [0, 1]])
+    np.testing.assert_allclose(model.actuator_gainprm[grip, 0], SceneParams().adhesion_gain)
     assert model.nsensordata == 3 * len(SENSORS)
     # hips take the published 800/80, the torso 1000/100
     hip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "left_hip_x")

@@ -40,7 +40,8 @@ def test_mpc_keeps_a_walk_within_the_termination_bound(walk):
     root_error = np.linalg.norm(episode.positions[:, 0] - ref.positions[:, 0], axis=-1)
     assert root_error.max() < 0.5
     assert score(episode.positions, ref.positions, limits).success
-    assert episode.targets.shape == (N_FRAMES - 1, 63)
+    assert episode.targets.shape == (N_FRAMES - 1, 63 + 2)
+    assert not episode.targets[:, 63:].any()  # the box is 3 m away: no grip, none sampled
     lo, hi = scene.model.actuator_ctrlrange.T
     assert ((episode.targets >= lo) & (episode.targets <= hi)).all()
 
