@@ -262,6 +262,7 @@ imitate:                           # physics-based imitation in MuJoCo (CPU): PD
     coacd_threshold: 0.05
     armature: 0.02
     adhesion_gain: 100.0           # N, each hand's grip (adhesion) while the reference hand touches the object
+    grip_distance: 0.02            # m: a reference hand grips while its sphere is this close to the object
     # gains: per part kp/kd, default the published SMPL-humanoid table (schemas/sim.py)
   mpc:
     samples: 16                    # rollouts per control step

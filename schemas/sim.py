@@ -46,10 +46,13 @@ class SceneParams(_Section):
     adhesion_gain: float = Field(100.0, ge=0)
     """Grip of each hand without fingers: an adhesion actuator on the wrist body pulls the
     object onto the hand through their contacts with up to this force (N) while the
-    reference hand touches the object (control 1), none while it is away (0). Sized from the
+    reference hand touches the object (``grip_distance``; control 1), none while it is away (0). Sized from the
     fixture's objects held in one hand, 0.06 to 1.7 kg (at most 17 N of weight): 100 N is about
     6 times that, so that friction (0.9) at a sideways contact can carry the heaviest with room
     for the hand's swing. 0 switches grip off."""
+    grip_distance: float = Field(0.02, gt=0)
+    """A reference hand touches the object (its grip is on) while the hand's collision sphere
+    lies within this distance (m) of the object's collision hull(s) in the reference pose."""
     gains: dict[str, Gain] = Field(default_factory=_gains)
     """PD gains per body part (every part of ``PARTS``)."""
 

@@ -62,5 +62,5 @@ def prepare(clip: SimClip, body_models_root: str | os.PathLike, scene: ScenePara
     built = clip_scene(body_models_root, clip.family, clip.gender, clip.betas, clip.object_name, clip.vertices,
                        clip.faces, scene, what=clip.seq_id)
     ref = build_reference(built.model, built.skeleton, clip.frames, clip.vertices, contact_distance,
-                          fps=clip.fps, where=clip.seq_id)
+                          fps=clip.fps, where=clip.seq_id, grip_distance=scene.grip_distance)
     return built, ref

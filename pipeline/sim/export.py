@@ -6,7 +6,7 @@ from: the MJCF scene and its reference motion.
 - ``reference.npz``: ``qpos`` (T,nq) / ``qvel`` (T,nv) of the scene per frame (humanoid free
   joint: position, wxyz quaternion; 63 hinges in MuJoCo's joint order; the object's free joint),
   ``pd_targets`` (T,65) in actuator order (63 hinges, then the left / right hand's adhesion: 1
-  while the reference hand touches the object), ``key_positions`` (T,23,3) of ``key_bodies``,
+  while the reference hand touches the object, ``grip`` (T,2)), ``key_positions`` (T,23,3) of ``key_bodies``,
   ``contact`` (T,2) left / right hand near the object, ``fps``, and the names of ``joints``
   (qpos order), ``actuators`` and ``key_bodies``;
 - ``meta.json``: seq_id, body model, gender, object, mass, frames, whether the data is SYNTHETIC.
@@ -36,7 +36,7 @@ def export_clip(folder: Path, clip: SimClip, scene: ClipScene, reference: Refere
     joints = [model.joint(i).name for i in range(model.njnt)]
     write_npz(folder / "reference.npz", {
         "qpos": reference.qpos, "qvel": reference.qvel, "pd_targets": reference.targets,
-        "key_positions": reference.positions, "contact": reference.contact, "fps": np.float64(reference.fps),
+        "key_positions": reference.positions, "contact": reference.contact, "grip": reference.grip, "fps": np.float64(reference.fps),
         "joints": np.array(joints), "actuators": np.array([model.actuator(i).name for i in range(model.nu)]),
         "key_bodies": np.array(SENSORS),
     })

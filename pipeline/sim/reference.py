@@ -27,15 +27,17 @@ class ReferenceError(ValueError):
 class Reference:
     """qpos (T,nq) the scene's joint positions per frame; qvel (T,nv) their finite differences;
     targets (T,nu) the controls that replay it: 63 hinge angles clipped into the actuators'
-    ranges, then the two hands' grip (adhesion 1 where ``contact``, else 0); positions (T,23,3) the world
+    ranges, then the two hands' grip (adhesion 1 where ``grip``, else 0); positions (T,23,3) the world
     positions of the 22 body joints and the object's centre; contact (T,2) left / right hand
-    within ``contact_distance`` of the object's surface; fps."""
+    within ``contact_distance`` of the object's vertices (the MPC's contact cost); grip (T,2)
+    left / right simulated hand touching the object's collision in the reference pose; fps."""
 
     qpos: np.ndarray
     qvel: np.ndarray
     targets: np.ndarray
     positions: np.ndarray
     contact: np.ndarray
+    grip: np.ndarray
     fps: float
 
     @property
@@ -117,10 +119,29 @@ def hand_contact(positions: np.ndarray, object_vertices: np.ndarray, frames: dic
     return gap < distance
 
 
+def hand_touch(model: mujoco.MjModel, qpos: np.ndarray, distance: float) -> np.ndarray:
+    """(N,2) whether each hand's collision geom (left, right) lies within ``distance`` of the
+    object's collision geoms in the poses (N,nq): the reference hand touches the object."""
+    data = mujoco.MjData(model)
+    hands = [model.body(name).id for name in GRIP_BODIES]
+    hand_geoms = [[g for g in range(model.ngeom) if model.geom_bodyid[g] == b] for b in hands]
+    obj = model.body("object").id
+    obj_geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == obj]
+    out = np.zeros((len(qpos), len(hands)), dtype=bool)
+    for t, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        for h, geoms in enumerate(hand_geoms):
+            out[t, h] = min(mujoco.mj_geomDistance(model, data, a, b, distance, None)
+                            for a in geoms for b in obj_geoms) < distance
+    return out
+
+
 def build_reference(model: mujoco.MjModel, skeleton: RestSkeleton, frames: dict[str, np.ndarray],
                     object_vertices: np.ndarray, contact_distance: float, fps: float = 30.0,
-                    where: str = "clip") -> Reference:
-    """The `Reference` of a clip's frames in a compiled scene of ``skeleton`` (`scene_xml`)."""
+                    where: str = "clip", grip_distance: float = 0.02) -> Reference:
+    """The `Reference` of a clip's frames in a compiled scene of ``skeleton`` (`scene_xml`);
+    a hand grips while its geom is within ``grip_distance`` of the object's in the reference."""
     check_frames(frames, where)
     nu = N_HINGE_ACTUATORS + len(GRIP_BODIES)
     if model.nq != 77 or model.nu != nu or N_BODY != 22:
@@ -134,5 +155,6 @@ def build_reference(model: mujoco.MjModel, skeleton: RestSkeleton, frames: dict[
     positions = positions_of(model, qpos)
     contact = hand_contact(positions, object_vertices, frames, contact_distance)
     # grip only while the reference hand touches the object: a tracker cannot glue a free object
-    targets = np.concatenate([np.clip(qpos[:, hinge_addresses(model)], lo, hi), contact.astype(np.float64)], 1)
-    return Reference(qpos, qvel, targets, positions, contact, fps)
+    grip = hand_touch(model, qpos, grip_distance)
+    targets = np.concatenate([np.clip(qpos[:, hinge_addresses(model)], lo, hi), grip.astype(np.float64)], 1)
+    return Reference(qpos, qvel, targets, positions, contact, grip, fps)

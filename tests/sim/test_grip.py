@@ -32,15 +32,14 @@ def _carry(body_models_root, scene_params: SceneParams):
     frames = {"body/transl": np.tile(qpos[root:root + 3] - built.skeleton.joints[0], (N, 1)),
               "body/global_orient": np.zeros((N, 3)), "body/body_pose": np.zeros((N, 21, 3)),
               "object/rotation": np.zeros((N, 3)), "object/translation": np.tile(under_hand, (N, 1))}
-    # the wrist joint sits about a hand's length from its sphere's bottom
-    return built, build_reference(model, built.skeleton, frames, SMALL_BOX, contact_distance=0.2)
+    return built, build_reference(model, built.skeleton, frames, SMALL_BOX, contact_distance=0.1)
 
 
 @pytest.mark.parametrize("gain, held", [(SceneParams().adhesion_gain, True), (0.0, False)])
 def test_the_hand_holds_a_carried_box_only_with_adhesion(body_models_root, gain, held):
     built, ref = _carry(body_models_root, SceneParams(adhesion_gain=gain))
-    assert ref.contact[:, 1].all() and not ref.contact[:, 0].any()  # right hand only
-    np.testing.assert_array_equal(ref.targets[:, 63:], ref.contact)  # grip = the reference's contact
+    assert ref.grip[:, 1].all() and not ref.grip[:, 0].any()  # the right hand's sphere touches the box
+    np.testing.assert_array_equal(ref.targets[:, 63:], ref.grip)
     no_termination = Limits(body_error=np.inf, object_error=np.inf)
     episode = run_episode(built.model, ref, OpenLoopPD(ref), no_termination)
     assert episode.unstable is None and len(episode.positions) == N
