@@ -245,7 +245,7 @@ imitate:                           # physics-based imitation in MuJoCo (CPU): PD
   clips:                           # seq_ids tracked (the paper used four); fixture clips of four sources
     - behave/Date03_Sub03_boxlarge_hand_0
     - chairs/0002_0
-    - grab/s1_mug_drink_1_0        # a mug held in the hand: the one-sphere hand cannot hold it
+    - grab/s1_mug_drink_1_0        # a mug resting on a table the scene lacks: it falls, both trackers fail
     - omomo/sub5_trashcan_001_0
   max_frames: 60                   # frames tracked per clip from its start (CI: short clips)
   controllers: [pd, mpc]           # open-loop PD (the lower bound) and predictive-sampling MPC

@@ -99,8 +99,8 @@ class ImitateParams(_Section):
         "omomo/sub5_trashcan_001_0",
     ])
     """seq_ids tracked (the paper used four). The defaults are fixture clips of four sources: a
-    walk up to a box, a chair, a mug held in the hand (the one-sphere hand cannot hold it: both
-    trackers fail), a trashcan pushed."""
+    walk up to a box, a chair, a mug picked up from a table (the scene has no table: the mug falls
+    before the hand reaches it, both trackers fail), a trashcan pushed."""
     max_frames: int = Field(60, ge=2)
     """Frames tracked per clip from its start (CI: short clips)."""
     controllers: list[Literal["pd", "mpc"]] = Field(default_factory=lambda: ["pd", "mpc"])
