@@ -116,7 +116,7 @@ def imitate(
                             f"imitate {variant} {seq_id} {controller}: {'success' if s.success else 'failed'} "
                             f"({s.frames}/{s.n_frames} frames), accuracy {s.accuracy:.2f}, body "
                             f"{s.body_error_mm:.0f} mm, object {s.object_error_mm:.0f} mm"
-                            + (f", unstable: {o.unstable}" if o.unstable else "") + f" [{o.seconds:.1f} s]",
+                            + (f", unstable: {o.unstable}" if o.unstable else "") + f", {o.seconds:.1f} s",  # "[x s]" ends only the stage's last line (.ci/run sums those)
                             highlight=False)
             report = summary(outcomes)
             (tmp / "results.json").write_text(json.dumps([o.row() for o in outcomes], indent=2,
