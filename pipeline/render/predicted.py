@@ -13,7 +13,6 @@ markers beside the predicted object, p2f the release's past frames).
 from __future__ import annotations
 
 import os
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +26,7 @@ from pipeline.bench.scoring.predictions import (
     Layout,
     PredictionsError,
     layout_of,
+    load_arrays,
     read_predictions,
 )
 from pipeline.body.marker_sets import N_MARKERS
@@ -147,14 +147,7 @@ def sample_caption(sample: PredictedSample) -> str:
 def _named_samples(path: Path) -> tuple[str, list[tuple[str, int]]]:
     """(task, [(seq_id, start)]) a predictions file names: just enough read to check the
     rest of it with `read_predictions`."""
-    if not path.is_file():
-        raise PredictionsError(f"{path}: no predictions file here; write one with `interact sample` or "
-                               f"pipeline.bench.scoring.write_predictions")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in ("task", "seq_id", "start") if k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as err:
-        raise PredictionsError(f"{path}: cannot read it as an .npz predictions file ({err})") from None
+    arrays = load_arrays(path, ("task", "seq_id", "start"))
     for field in ("task", "seq_id", "start"):
         if field not in arrays:
             raise PredictionsError(f"{path}: field {field!r} is missing; a predictions file holds 'format', "

@@ -84,19 +84,26 @@ def write_predictions(path: str | os.PathLike, predictions: Predictions) -> None
     write_npz(path, arrays)
 
 
+def load_arrays(path: str | os.PathLike, fields: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """The arrays of a predictions file (only ``fields`` where given, those it has), unchecked;
+    PredictionsError where there is no file or it is no .npz."""
+    path = Path(path)
+    if not path.is_file():
+        raise PredictionsError(f"{path}: no predictions file here; write one with `interact sample` or "
+                               f"pipeline.bench.scoring.write_predictions (format {PREDICTIONS_FORMAT})")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files if fields is None or k in fields}
+    except (OSError, ValueError, zipfile.BadZipFile) as err:
+        raise PredictionsError(f"{path}: cannot read it as an .npz predictions file ({err})") from None
+
+
 def read_predictions(path: str | os.PathLike, layout: Layout) -> Predictions:
     """Read a predictions file and check it against ``layout``: fields, dtypes, shapes, and
     that its samples are those of the test split, each once. Raises PredictionsError
     naming the file, the field and what was expected."""
     path = Path(path)
-    if not path.is_file():
-        raise PredictionsError(f"{path}: no predictions file here; write one with "
-                               f"pipeline.bench.scoring.write_predictions (format {PREDICTIONS_FORMAT})")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as err:
-        raise PredictionsError(f"{path}: cannot read it as an .npz predictions file ({err})") from None
+    arrays = load_arrays(path)
     where = lambda field: f"{path}: field {field!r}"  # noqa: E731
     groups = PREDICTED[layout.task]
     missing = [f for f in ("format", "task", "seq_id", "start", *groups) if f not in arrays]
