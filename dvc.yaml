@@ -256,6 +256,7 @@ stages:
       - ${body_models.root}
       - pipeline/__init__.py
       - pipeline/body/__init__.py
+      - pipeline/body/forward.py
       - pipeline/body/models.py
       - pipeline/exec
       - pipeline/geometry/__init__.py

@@ -51,11 +51,17 @@ def body_vertices(layer, frames: dict[str, np.ndarray], betas: np.ndarray,
 
 
 @torch.no_grad()
-def rest_pelvis(layer, betas: np.ndarray) -> np.ndarray:
-    """The root joint J0 (3,) of the shaped rest pose (what smplx rotates the body about)."""
+def rest_shape(layer, betas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The shaped rest pose of ``layer`` for betas (B,) (the first num_betas used; fewer are
+    zeros): vertices (V,3) and joints (J,3), float64."""
     dtype = layer.shapedirs.dtype
     b = torch.as_tensor(np.asarray(betas)[: layer.num_betas], dtype=dtype).reshape(1, -1)
     from smplx.lbs import blend_shapes, vertices2joints
 
     v = layer.v_template[None] + blend_shapes(b, layer.shapedirs[..., : b.shape[1]])
-    return vertices2joints(layer.J_regressor, v)[0, 0].double().numpy()
+    return v[0].double().numpy(), vertices2joints(layer.J_regressor, v)[0].double().numpy()
+
+
+def rest_pelvis(layer, betas: np.ndarray) -> np.ndarray:
+    """The root joint J0 (3,) of the shaped rest pose (what smplx rotates the body about)."""
+    return rest_shape(layer, betas)[1][0]

@@ -12,8 +12,8 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
+from pipeline.body.forward import rest_shape
 from pipeline.body.models import body_layer
 
 BODY_JOINTS = (
@@ -58,21 +58,13 @@ def fold_to_body(parents: np.ndarray, n_body: int = N_BODY) -> np.ndarray:
 
 def rest_skeleton(root: str | os.PathLike, family: str, gender: str, betas: np.ndarray) -> RestSkeleton:
     """The shaped rest skeleton of a body model (``family`` smplh | smplx) for ``betas`` (B,)."""
-    from smplx.lbs import blend_shapes, vertices2joints
-
     layer = body_layer(root, family, gender)
-    b = np.zeros(layer.num_betas, dtype=np.float32)
-    given = np.asarray(betas, dtype=np.float32).reshape(-1)[: layer.num_betas]
-    b[: given.size] = given
-    with torch.no_grad():
-        bt = torch.as_tensor(b)[None]
-        v = layer.v_template[None] + blend_shapes(bt, layer.shapedirs[..., : bt.shape[1]])
-        joints = vertices2joints(layer.J_regressor, v)[0].double().numpy()
+    vertices, joints = rest_shape(layer, np.asarray(betas, dtype=float).reshape(-1))
     parents = layer.parents.numpy().astype(np.int64)
     parents[0] = -1
     owner = fold_to_body(parents)
     weights = layer.lbs_weights.double().numpy()  # (V,J)
     body_weights = np.zeros((weights.shape[0], N_BODY))
     np.add.at(body_weights.T, owner, weights.T)
-    return RestSkeleton(family, joints[:N_BODY].copy(), parents[:N_BODY].copy(),
-                        v[0].double().numpy(), body_weights.argmax(1))
+    return RestSkeleton(family, joints[:N_BODY].copy(), parents[:N_BODY].copy(), vertices,
+                        body_weights.argmax(1))
