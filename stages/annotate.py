@@ -30,6 +30,7 @@ from pipeline.text.attach import (
 from pipeline.text.backends import make_annotator
 from pipeline.text.chat import EndpointError
 from pipeline.text.clip_columns import annotate_clips, clip_columns, summary, text_rows, text_table
+from pipeline.text.records import clip_action
 from stages.common import (
     FORCE_OPTION,
     PARAMS_OPTION,
@@ -111,7 +112,8 @@ def annotate(
             answers = annotate_clips(annotator, texts, {r["seq_id"]: r["object"] for r in rows}, advance)
     except EndpointError as err:
         fail(f"{err} (annotate.llm.base_url; set annotate.llm.fallback_offline: true to annotate offline instead)")
-    columns = {sid: clip_columns(texts[sid], answers[sid], cfg.labels) for sid in texts}
+    source_actions = {r["seq_id"]: str(r.get("source_action") or "") for r in rows}
+    columns = {sid: clip_columns(texts[sid], answers[sid], cfg.labels, source_actions[sid]) for sid in texts}
     per_text = [row for sid in texts for row in text_rows(sid, texts[sid], answers[sid], cfg.labels)]
 
     bad_lines = [{"stage": "annotate", "item": f"{i.file}:{i.line}", "reason": i.reason, "file": i.file,
@@ -122,7 +124,8 @@ def annotate(
     except (StageFailed, StageRefused) as err:
         fail(str(err))
 
-    figures = summary(columns, per_text, cfg.labels)
+    figures = summary(columns, per_text, cfg.labels, source_actions,
+                      {sid: clip_action(answers[sid], cfg.labels) for sid in texts})
     report = {"source": source, "synthetic": params.synthetic, "backend": cfg.backend,
               "annotator": annotator.name, **figures, "annotation_lines": n_lines,
               "annotation_lines_skipped": len(issues), "repeated_texts_left_out": repeats,

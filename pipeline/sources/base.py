@@ -55,6 +55,7 @@ class NativeSequence:
     betas: np.ndarray  # (num_betas,)
     file: str  # the file it came from (for messages and provenance)
     text: list[str] = field(default_factory=list)
+    action: str = ""  # the action label the source ships for it (InterAct's action.txt); "" where none
     frame_times: np.ndarray | None = None  # (T,) seconds, where the source has gaps
     extra: dict[str, Any] = field(default_factory=dict)
 

@@ -113,7 +113,7 @@ def to_contract(source: str, seq: NativeSequence, item: str, world_to_yup: np.nd
         seq_id=f"{source}/{seq.name}", source=source, subject=seq.subject, object=seq.object,
         gender=seq.gender, body_model=seq.body_model, fps=float(seq.fps), n_frames=n,
         num_betas=int(seq.betas.shape[-1]), item=item, file=seq.file, text=list(seq.text),
-        origin="mocap",
+        source_action=seq.action, origin="mocap",
         # the camera set-up the sequence was filmed from ('' = its own); align fits one
         # ground plane per set-up
         setup=str(seq.extra.get("setup", "")),

@@ -19,8 +19,10 @@ Layout under ``sources.<name>.root`` (= the official ``data/<dataset>/``; README
   Multi-part objects (``object_<part>.npz``, ParaHome / ARCTIC) are not read.
 - ``<sequences>/<id>/text.txt``: ``\\r``-separated lines ``caption#tokens#0.0#0.0``
   (process_text.py: the natural, changed and shortened descriptions); ``action.txt``: one
-  line ``A person <action> the <object>.``. Attached as the sequence's ``text`` (the first,
-  natural caption) and ``extra['texts']`` / ``extra['action']``. ``markers.npy``,
+  line ``A person <action> the <object>.`` (process_text.py writes the label lower-cased).
+  Attached as the sequence's ``text`` (the first, natural caption), ``extra['texts']`` (all
+  lines) and its ``action`` (the label, capitalised: ingest's ``source_action`` column,
+  which annotate takes as the clip's action where it is one of ``annotate.labels``). ``markers.npy``,
   ``joints.npy``, ``motion.npy`` are derived and not read.
 
 ``<sequences>`` is ``sequences`` (the processed world) or ``sequences_canonical``
@@ -189,11 +191,11 @@ class InterActLayoutAdapter(AdapterBase):
         rotation, translation = recentre_pose(rotation_matrices(angles), obj_trans, centre)
         extra["object_mean"] = centre
         texts, action = _annotations(folder)
-        extra.update(texts=texts, action=action)
+        extra["texts"] = texts
         return [NativeSequence(
             name=name, subject=subject, object=obj_name, gender=gender,
             body_model=conv.body_model, fps=self.options.fps, betas=betas, file=str(human_path),
-            text=texts[:1],
+            text=texts[:1], action=action,
             frames={"body/transl": transl, "body/global_orient": poses[:, :3],
                     "body/body_pose": poses[:, 3:66].reshape(n, 21, 3),
                     "body/left_hand_pose": left, "body/right_hand_pose": right,
@@ -237,7 +239,7 @@ def _subject(name: str) -> str:
     return name.split("_", 1)[0]
 
 
-def _annotations(folder: Path) -> tuple[list[str], str | None]:
+def _annotations(folder: Path) -> tuple[list[str], str]:
     """(captions of text.txt, the action word of action.txt) where the files exist."""
     texts: list[str] = []
     path = folder / TEXT
@@ -252,7 +254,7 @@ def _annotations(folder: Path) -> tuple[list[str], str | None]:
                 if not caption:
                     raise SourceError(path, "caption", "'caption#tokens#start#end' lines with a caption", line[:60])
                 texts.append(caption)
-    action = None
+    action = ""
     path = folder / ACTION
     if path.is_file():
         words = path.read_text(encoding="utf-8").strip().split()

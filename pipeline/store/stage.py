@@ -72,8 +72,8 @@ BASE_SCHEMA = pa.schema(
 # build leaves `text_rephrased` empty in every row, which would infer as list<null>).
 STAGE_COLUMN_TYPES: dict[str, pa.DataType] = {
     **{name: pa.list_(pa.string()) for name in ("text", "text_origin", "text_rephrased", "text_simplified")},
-    **{name: pa.string() for name in ("parent_id", "origin", "action", "text_backend", "segment", "sequence",
-                                      "official_name")},
+    **{name: pa.string() for name in ("parent_id", "origin", "action", "action_origin", "source_action",
+                                      "text_backend", "segment", "sequence", "official_name")},
 }
 
 

@@ -5,7 +5,9 @@ Index columns of a clip (same for every backend):
 - ``text`` list<str>, ``text_origin`` list<str> (user | humanml3d | source | synthetic), aligned;
 - ``text_rephrased`` list<str>: every rephrased form of the clip's texts, in text order;
 - ``text_simplified`` list<str>: the non-empty simplified forms, in text order;
-- ``action`` str: the clip's label (`clip_action`), ``""`` when no text has one;
+- ``action`` str: the clip's label: the source's own (``source_action``, InterAct's
+  action.txt) where it is one of the labels, else `clip_action` of its texts, ``""`` when
+  neither gives one; ``action_origin`` str: ``source`` | ``text`` | ``""``, which of them;
 - ``text_backend`` str: the backend(s) that made the rows, ``"+"``-joined (``""``: no text).
 The per-text rows (``texts.parquet``) keep which text each derived form belongs to.
 """
@@ -20,7 +22,7 @@ import pyarrow as pa
 
 from pipeline.text.attach import ORIGINS, ClipText
 from pipeline.text.labels import rule_label
-from pipeline.text.records import Annotator, TextAnnotation, clip_action
+from pipeline.text.records import Annotator, TextAnnotation, clip_action, source_label
 
 TEXT_ROW_SCHEMA = pa.schema([
     ("seq_id", pa.string()), ("text", pa.string()), ("rephrased", pa.list_(pa.string())),
@@ -59,14 +61,19 @@ def annotate_clips(annotator: Annotator, texts: Mapping[str, Sequence[ClipText]]
     return {sid: list(by_key[key]) if key[0] else [] for sid, key in keys.items()}
 
 
-def clip_columns(texts: Sequence[ClipText], rows: Sequence[TextAnnotation], labels: Sequence[str]) -> dict[str, Any]:
-    """The clip's index columns (module docstring) from its texts and their annotations."""
+def clip_columns(texts: Sequence[ClipText], rows: Sequence[TextAnnotation], labels: Sequence[str],
+                 source_action: str = "") -> dict[str, Any]:
+    """The clip's index columns (module docstring) from its texts, their annotations and the
+    action label its source ships (``""``: none)."""
+    own = source_label(source_action, labels)
+    action = own or clip_action(rows, labels) or ""
     return {
         "text": [t.text for t in texts],
         "text_origin": [t.origin for t in texts],
         "text_rephrased": [x for r in rows for x in r.rephrased],
         "text_simplified": [r.simplified for r in rows if r.simplified],
-        "action": clip_action(rows, labels) or "",
+        "action": action,
+        "action_origin": "source" if own else "text" if action else "",
         "text_backend": "+".join(dict.fromkeys(r.backend for r in rows)),
     }
 
@@ -94,8 +101,15 @@ def text_table(rows: Sequence[Mapping[str, Any]]) -> pa.Table:
 
 
 def summary(columns: Mapping[str, Mapping[str, Any]], rows: Sequence[Mapping[str, Any]],
-            labels: Sequence[str]) -> dict[str, Any]:
-    """The stage's figures: texts, clips with text, label distributions, rule agreement."""
+            labels: Sequence[str], source_actions: Mapping[str, str] | None = None,
+            text_actions: Mapping[str, str | None] | None = None) -> dict[str, Any]:
+    """The stage's figures: texts, clips with text, label distributions, rule agreement, and
+    the source's own action labels (``source_actions``: seq_id -> its word, ``""`` for none):
+    how many were used, the words outside ``labels``, and how often the label of the clip's
+    texts (``text_actions``: seq_id -> `clip_action`) agrees with a used one."""
+    shipped = {sid: a for sid, a in (source_actions or {}).items() if a}
+    used = [sid for sid in shipped if columns[sid]["action_origin"] == "source"]
+    judged = [sid for sid in used if (text_actions or {}).get(sid)]
     clip_actions = Counter(c["action"] for c in columns.values())
     text_actions = Counter(r["action"] for r in rows)
     fired = [r for r in rows if r["action_rule"]]
@@ -116,4 +130,9 @@ def summary(columns: Mapping[str, Mapping[str, Any]], rows: Sequence[Mapping[str
         # how often the model's own label (embedding / LLM) equals the verb rule's, where it fired
         "rule_agreement": {"agree": agree, "rule_fired": len(fired), "texts": len(rows),
                            "rate": agree / len(fired) if fired else None},
+        "source_actions": {
+            "clips": len(shipped), "used": len(used),
+            "outside_labels": sorted({a for sid, a in shipped.items() if sid not in used}),
+            "text_label_agrees": sum(text_actions[sid] == columns[sid]["action"] for sid in judged),
+            "text_label_judged": len(judged)},
     }

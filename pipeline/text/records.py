@@ -55,3 +55,10 @@ def clip_action(annotations: Sequence[TextAnnotation], labels: Sequence[str]) ->
         return None
     order = {x: i for i, x in enumerate(labels)}
     return min(counts, key=lambda x: (-counts[x], order.get(x, len(order))))
+
+
+def source_label(action: str, labels: Sequence[str]) -> str | None:
+    """The label of ``labels`` that a source's own action names (case aside: InterAct's
+    action.txt writes ``lift`` for ``Lift``); None for ``""`` or a word outside ``labels``."""
+    by_word = {x.lower(): x for x in labels}
+    return by_word.get(action.strip().lower())

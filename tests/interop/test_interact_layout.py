@@ -95,7 +95,7 @@ def test_round_trip_reproduces_the_clip(round_trip, body_models_root, source):
     assert np.abs(got_obj - want_obj).max() < TOLERANCE
     assert (native.gender, native.body_model, native.object, native.fps) == (row["gender"], row["body_model"],
                                                                             "box", 30.0)
-    assert native.text == ["a person lifts the box."] and native.extra["action"] == "Lift"
+    assert native.text == ["a person lifts the box."] and native.action == "Lift"
     assert native.extra["texts"] == ["a person lifts the box.", "someone raises the box", "lift box"]
 
     # the body: betas, or (GRAB) the shaped rest mesh as the subject's template

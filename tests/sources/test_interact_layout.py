@@ -113,7 +113,7 @@ def test_adapter_reproduces_the_official_posing(dataset, body_models_root, body_
                                                                            human["gender"])
     assert native.text == ["a person lifts the box"]
     assert native.extra["texts"] == ["a person lifts the box", "someone raises the box", "lift box"]
-    assert native.extra["action"] == "Lift"
+    assert native.action == "Lift"
 
     template = None
     if dataset == "grab":

@@ -29,17 +29,19 @@ def write_input(folder: Path, csv: Path) -> Path:
         return {"seq_id": seq_id, "source": "behave", "subject": "Sub01", "object": kw.pop("object", "boxlarge"),
                 "gender": "male", "body_model": "smplh", "fps": 30.0, "n_frames": 10, "sequence": seq,
                 "clip_start": start, "clip_stop": stop, "segment": segment, "origin": "mocap", "parent_id": None,
-                "text": [], **kw}
+                "text": [], "source_action": "", **kw}
 
     rows = [
         row(f"behave/{SEQ}_0", f"behave/{SEQ}", 0, 30, f"{csv}:1"),
         row(f"behave/{SEQ}_30", f"behave/{SEQ}", 30, 60, f"{csv}:2"),
         row(f"behave/{SEQ}_30_x0", f"behave/{SEQ}", 30, 60, f"{csv}:2", origin="augmented",
             parent_id=f"behave/{SEQ}_30"),
+        # the source's own action labels (InterAct's action.txt): one outside annotate.labels
         row("behave/Date02_Sub02_chairwood_0", "behave/Date02_Sub02_chairwood", 0, 30, object="chairwood",
-            text=["A person sits down on the chair."]),
+            text=["A person sits down on the chair."], source_action="Bowling"),
         row("behave/Date03_Sub03_yogaball_0", "behave/Date03_Sub03_yogaball", 0, 30, object="yogaball"),
-        row("behave/Date04_Sub04_backpack_0", "behave/Date04_Sub04_backpack", 0, 30, object="backpack"),
+        row("behave/Date04_Sub04_backpack_0", "behave/Date04_Sub04_backpack", 0, 30, object="backpack",
+            source_action="Carry"),
     ]
     out = folder / "in"
     with StageWriter(out, "filter", "behave", synthetic=True) as w:
@@ -115,9 +117,11 @@ def test_texts_by_segment_inheritance_llm_backend_and_split(tmp_path: Path, monk
     chair, ball, bag = (rows[f"behave/{n}_0"] for n in ("Date02_Sub02_chairwood", "Date03_Sub03_yogaball",
                                                         "Date04_Sub04_backpack"))
     assert chair["text"] == ["A person sits down on the chair."] and chair["text_origin"] == ["source"]
-    assert chair["action"] == "Sit"  # the scripted server's label
+    # the scripted server's label: the source's own (Bowling) is not one of annotate.labels
+    assert chair["action"] == "Sit" and chair["action_origin"] == "text"
     assert ball["text_origin"] == ["humanml3d"] and ball["action"] == "Kick"
-    assert bag["text"] == [] and bag["action"] == "" and bag["text_backend"] == ""
+    # no text, but the source ships a label: it is the clip's
+    assert bag["text"] == [] and bag["text_backend"] == "" and (bag["action"], bag["action_origin"]) == ("Carry", "source")
     texted = [r for r in rows.values() if r["text"]]
     assert all(r["action"] in ACTION_LABELS and r["text_backend"] == "llm:test-model" for r in texted)
     assert all(len(r["text_rephrased"]) == len(r["text"]) and r["text_rephrased"][0].startswith("Someone")
@@ -135,6 +139,8 @@ def test_texts_by_segment_inheritance_llm_backend_and_split(tmp_path: Path, monk
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["annotation_lines_skipped"] == 2 and metrics["clips_without_text"] == 1
     assert metrics["texts"] == len(texts) and metrics["synthetic"] is True
+    assert metrics["source_actions"] == {"clips": 2, "used": 1, "outside_labels": ["Bowling"],
+                                         "text_label_agrees": 0, "text_label_judged": 0}
     print(f"\nannotate (llm, scripted): {metrics['texts']} texts, labels {metrics['label_distribution']}, "
           f"rule agreement {metrics['rule_agreement']}")
 

@@ -35,6 +35,7 @@ def test_ingest_reads_the_official_layout_when_params_say_so(body_models_root, t
     index = pq.read_table(out / "sequences.parquet").to_pylist()
     assert sorted(r["seq_id"] for r in index) == ["behave/Sub01_box_lift_0", "behave/Sub02_box_lift_1"], index
     assert all(r["text"] == ["a person lifts the box"] for r in index)  # the official caption, attached
+    assert all(r["source_action"] == "Lift" for r in index)  # action.txt's label, annotate's action
     assert all(r["n_frames"] == 6 and r["object"] == "box" for r in index)
 
     doc["sources"]["behave"]["format"] = "official"
