@@ -16,6 +16,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -150,9 +151,49 @@ def fork_worker_init(parent_pid: int) -> None:
         torch.set_num_threads(1)
 
 
+# Test hook (tests/faults): a pool worker given the item whose seq_id this names kills its
+# own process, as a crash in native code or the kernel's OOM killer would.
+CRASH_ON_ENV = "INTERACT_FAULT_CRASH_ON"
+
+
+class WorkerDied(RuntimeError):
+    """The process running an item ended without returning (killed, out of memory, a crash
+    in native code)."""
+
+
+def _pool_call(fn: Callable, item: Any) -> Outcome:
+    """`_call` in a pool worker (where the `CRASH_ON_ENV` hook applies)."""
+    crash_on = os.environ.get(CRASH_ON_ENV)
+    if crash_on and crash_on == getattr(item, "seq_id", None):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return _call(fn, item)
+
+
+def _item_name(item: Any) -> str:
+    return str(getattr(item, "seq_id", item))
+
+
+def _died(item: Any, exitcode: int | None) -> Outcome:
+    how = f"killed by {signal.Signals(-exitcode).name}" if exitcode and exitcode < 0 else f"exit code {exitcode}"
+    err = WorkerDied(f"{_item_name(item)}: the worker process running it died ({how}: out of memory, a crash in "
+                     "native code or a kill); the other items ran in other processes")
+    return Outcome(item, error=err, traceback=str(err))
+
+
+def _send_outcome(conn, init: Callable, parent_pid: int, fn: Callable, item: Any) -> None:
+    init(parent_pid)
+    conn.send(_pool_call(fn, item))
+    conn.close()
+
+
 class ProcessExecutor(Executor):
     """A local pool of ``workers`` processes (`start_method`); the workers exit with the
-    stage process (`exit_with_parent`)."""
+    stage process (`exit_with_parent`).
+
+    A worker process that dies (killed, out of memory, a native crash) breaks the pool and
+    every item it had not finished: the first of those then runs alone in a process of its
+    own, so that an item that kills its process is told apart from the ones that were only
+    beside it (it comes back as a `WorkerDied` error naming it), and the rest go on in a new pool."""
 
     def __init__(self, workers: int = 2, progress: bool = True, method: str = "auto", worker_threads: int = 1):
         self.workers, self.progress, self.method, self.worker_threads = workers, progress, method, worker_threads
@@ -163,20 +204,53 @@ class ProcessExecutor(Executor):
             return
         method = start_method(self.method, self.worker_threads)
         ctx = mp.get_context(method)
+        init = fork_worker_init if method == "fork" else exit_with_parent
         bar = None
+        done = 0
         try:
-            with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=ctx,
-                                     initializer=fork_worker_init if method == "fork" else exit_with_parent,
-                                     initargs=(os.getpid(),)) as pool:
-                futures = [pool.submit(_call, fn, item) for item in items]
-                bar = self._bar(len(items), desc)  # its refresh thread after the workers forked
-                for future in futures:
-                    yield future.result()
+            while done < len(items):
+                for outcome in self._until_broken(fn, items[done:], ctx, init):
+                    bar = bar or self._bar(len(items), desc)  # its refresh thread after the workers forked
+                    done += 1
+                    yield outcome
+                    if bar:
+                        bar.advance()
+                if done < len(items):  # the pool broke before items[done] came back
+                    outcome = self._alone(fn, items[done], ctx, init)
+                    bar = bar or self._bar(len(items), desc)
+                    yield outcome
+                    done += 1
                     if bar:
                         bar.advance()
         finally:
             if bar:
                 bar.stop()
+
+    def _until_broken(self, fn: Callable, items: Sequence, ctx, init: Callable) -> Iterator[Outcome]:
+        """The outcomes of ``items`` in order from one pool, until a worker process dies."""
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(items)), mp_context=ctx, initializer=init,
+                                 initargs=(os.getpid(),)) as pool:
+            futures = [pool.submit(_pool_call, fn, item) for item in items]
+            for future in futures:
+                try:
+                    yield future.result()
+                except BrokenProcessPool:
+                    return
+
+    def _alone(self, fn: Callable, item: Any, ctx, init: Callable) -> Outcome:
+        """``fn(item)`` in a process of its own: its outcome, or `WorkerDied` with how it ended."""
+        receive, send = ctx.Pipe(duplex=False)
+        proc = ctx.Process(target=_send_outcome, args=(send, init, os.getpid(), fn, item), daemon=True)
+        proc.start()
+        send.close()
+        try:
+            outcome = receive.recv()
+        except EOFError:  # the process ended without sending
+            outcome = None
+        finally:
+            receive.close()
+        proc.join()
+        return outcome if outcome is not None else _died(item, proc.exitcode)
 
 
 class ExecutorUnavailable(RuntimeError):
