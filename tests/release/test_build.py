@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from pipeline.release.files import tree_sha256
 from pipeline.release.index import INDEX_SCHEMA
 from pipeline.release.inputs import load_quality
 from pipeline.store import NothingWritten, StageReader
+from pipeline.store.arrays import SHARD_FRAMES
 from schemas.release import ReleaseManifest
 from schemas.split import TASKS
 from tests.release.factories import Clip, write_split
@@ -184,3 +186,35 @@ def test_an_unreadable_index_rejects_the_folder(split, tmp_path):
     assert all(r["item"].startswith("imhd/") for r in rejects if r["item"] != "grab")
     assert m.per_source["grab"].n_input == m.per_source["grab"].n_rejected == 1
     assert not m.per_source["grab"].readable
+
+
+def _wide_frames(clip: Clip, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """One frame array (zarr's cost is per chunk written), 78 floats a frame (the frames
+    outweigh the rest of the release's memory)."""
+    return ({"features/eta_distance": rng.standard_normal((clip.n_frames, 78)).astype(np.float32)},
+            {"betas": rng.standard_normal(16).astype(np.float32)})
+
+
+def _peak_traced_bytes(folder: Path, clips: int, frames: int) -> tuple[int, int]:
+    """(peak bytes traced while releasing ``clips`` clips of ``frames`` frames, their frame bytes)."""
+    write_split(folder / "split", "grab", [Clip(f"s1_mug_{i}", n_frames=frames) for i in range(clips)],
+                motion=_wide_frames)
+    tracemalloc.start()
+    try:
+        build_releases({"grab": folder / "split" / "grab"}, folder / "release", _config(folder))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert StageReader(folder / "release" / "InterAct").manifest().n_frames == clips * frames
+    return peak, clips * frames * 78 * 4
+
+
+@pytest.mark.slow
+def test_memory_does_not_grow_with_the_clips_released(tmp_path):
+    # 1 and 2 shards' worth of frames (SHARD_FRAMES rows each): a release that held every
+    # clip's frames would need 2x the memory for the second; one that streams clip by clip
+    # holds at most the writers' shard buffers and one clip, the same for both
+    per_clip = SHARD_FRAMES // 4
+    small, _ = _peak_traced_bytes(tmp_path / "small", 4, per_clip)
+    large, _ = _peak_traced_bytes(tmp_path / "large", 8, per_clip)
+    assert large < 1.2 * small, (small, large)
