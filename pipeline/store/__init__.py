@@ -4,6 +4,7 @@ from pipeline.store.errors import (
     InputSourceError,
     NothingWritten,
     OutputDirError,
+    OutputWriteError,
     ShardIntegrityError,
     StageRefused,
 )
@@ -16,6 +17,7 @@ __all__ = [
     "InputSourceError",
     "NothingWritten",
     "OutputDirError",
+    "OutputWriteError",
     "SchemaVersionError",
     "ShardIntegrityError",
     "StageReader",

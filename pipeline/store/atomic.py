@@ -5,6 +5,8 @@ partial one: the temporary folder is invisible to readers (it has another name) 
 final step is a rename on the same filesystem. Only a folder the stage may replace is
 replaced (`pipeline.store.output.check_output_dir`, checked before the temporary folder is
 made); a committed folder always carries a ``manifest.json`` naming its stage and source.
+A write that fails for want of space (a full disk, a quota, a file size limit) becomes an
+`OutputWriteError` naming the output folder.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from pipeline.store.errors import DISK_FULL_ERRNOS, OutputWriteError
 from pipeline.store.output import MANIFEST, check_output_dir
 
 TMP_MARK = ".tmp-"
@@ -64,11 +67,14 @@ def atomic_dir(
     tmp.mkdir()
     try:
         yield tmp
-    except BaseException:
+        if not (tmp / MANIFEST).exists():
+            (tmp / MANIFEST).write_text(json.dumps({"source": source, "stage": stage}, indent=2) + "\n")
+    except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, OSError) and err.errno in DISK_FULL_ERRNOS:
+            where = f" ({err.filename})" if err.filename else ""
+            raise OutputWriteError(str(target), f"{err.strerror or err}{where}", target.exists()) from err
         raise
-    if not (tmp / MANIFEST).exists():
-        (tmp / MANIFEST).write_text(json.dumps({"source": source, "stage": stage}, indent=2) + "\n")
     old = target.parent / f".{target.name}{OLD_MARK}{os.getpid()}"
     if target.exists():
         os.replace(target, old)

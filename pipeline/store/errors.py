@@ -6,8 +6,12 @@ Each error keeps its constructor arguments so that it crosses a process pool int
 
 from __future__ import annotations
 
+import errno
 import re
 from collections import Counter
+
+# What a full disk (or quota, or file size limit) makes a write fail with
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
 
 
 class StageRefused(RuntimeError):
@@ -77,3 +81,17 @@ class ShardIntegrityError(StageRefused):
         clip = f", clip {self.clip!r}" if self.clip else ""
         return (f"{self.shard}: {self.array}{clip}: {self.problem}. The shard is damaged: rebuild it "
                 f"(rerun the stage that wrote it, or `dvc repro`)")
+
+
+class OutputWriteError(StageRefused):
+    """The output could not be written for want of space (a full disk, a quota, a file size
+    limit). Nothing was committed: the previous output, if any, is kept."""
+
+    def __init__(self, out: str, problem: str, kept: bool):
+        super().__init__(out, problem, kept)
+        self.out, self.problem, self.kept = out, problem, kept
+
+    def __str__(self) -> str:
+        before = "the previous output there is kept" if self.kept else "no output folder was made"
+        return (f"{self.out}: the stage's output could not be written: {self.problem}. Nothing was written "
+                f"({before}); free space on that disk (or write elsewhere: --out, data_dir) and rerun the stage")

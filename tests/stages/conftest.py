@@ -6,6 +6,7 @@ subprocess would add only a second torch import) or as DVC runs them
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import subprocess
 import sys
 import traceback
@@ -35,6 +36,12 @@ def write_params(folder: Path, **overrides) -> Path:
     path = folder / "params.yaml"
     path.write_text(yaml.safe_dump(params))
     return path
+
+
+def digest(root: Path) -> dict[str, str]:
+    """Relative path -> sha256 of every file under ``root``: a folder's contents, to compare."""
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
 
 
 def interact_process(*args: str, cwd: Path) -> subprocess.CompletedProcess:

@@ -9,20 +9,14 @@ was read as data.
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from pipeline.store import StageReader, StageWriter
-from tests.stages.conftest import REPO, interact, write_params
+from tests.stages.conftest import REPO, digest, interact, write_params
 from tests.store.factories import make_sequences
-
-
-def digest(root: Path) -> dict[str, str]:
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
 
 
 def ingested(out: Path, source: str = "grab", n: int = 3) -> Path:
