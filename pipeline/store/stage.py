@@ -17,10 +17,12 @@ import numpy as np
 import pyarrow as pa
 import zarr
 from pydantic import ValidationError
+from zarr.codecs import Crc32cCodec, ZstdCodec
 
 from pipeline.store.arrays import (
     CHUNK_FRAMES,
     SHARD_FRAMES,
+    ZSTD_LEVEL,
     WindowReader,
     append_frames,
     create_frame_array,
@@ -287,7 +289,8 @@ class StageWriter:
 
 def _write_whole(group: zarr.Group, name: str, value: np.ndarray) -> None:
     arr = group.create_array(name, shape=value.shape, dtype=value.dtype,
-                             chunks=value.shape if value.ndim else (), fill_value=0)
+                             chunks=value.shape if value.ndim else (), fill_value=0,
+                             compressors=(ZstdCodec(level=ZSTD_LEVEL), Crc32cCodec()))  # damage is an error
     if value.size:
         arr[...] = value
 
@@ -337,13 +340,26 @@ class StageReader:
 
     def check_shards(self) -> None:
         """Check every shard index of every frame array now (a stage does before any work);
-        the error names the clip whose rows are damaged."""
+        the error names the clip whose rows are damaged. The arrays of statics.zarr and
+        objects.zarr (one chunk each, small) are read whole: a missing chunk, a checksum
+        or decompression failure names the array."""
         for name in self._array_names:
             reader = WindowReader(self.path / FRAMES / name, self._clip_at)
             try:
                 reader.check()
             finally:
                 reader.close()
+        for folder in (STATICS, OBJECTS):
+            group = zarr.open_group(self.path / folder, mode="r")
+            for name in _array_paths(group):
+                array = group[name]
+                try:
+                    if array.size and array.nchunks_initialized < array.nchunks:
+                        raise ValueError("its chunk file is missing")
+                    array[...]
+                except Exception as err:  # what zarr's codecs raise on damaged bytes varies (RuntimeError, ValueError)
+                    raise ShardIntegrityError(str(self.path), f"{folder}/{name}", None,
+                                              f"unreadable ({type(err).__name__}: {err})") from None
 
     def _check_source(self, source: str) -> None:
         path = self.path / MANIFEST

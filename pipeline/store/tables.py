@@ -8,6 +8,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from pipeline.store.errors import ShardIntegrityError
 from schemas.shards import SCHEMA_KEY, SCHEMA_VERSION, schema_major
 
 
@@ -38,14 +39,21 @@ def write_table(table: pa.Table, path: str | os.PathLike) -> None:
 
 
 def read_table(path: str | os.PathLike) -> pa.Table:
-    """Read a contract table, refusing one written with an incompatible schema."""
+    """Read a contract table, refusing one written with an incompatible schema; a file that
+    is not readable Parquet (truncated, garbled) is a `ShardIntegrityError` naming it."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such shard table; has its stage run?")
-    meta = pq.read_schema(path).metadata or {}
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as err:  # a truncated or garbled file
+        raise ShardIntegrityError(str(path.parent), path.name, None, f"not a readable Parquet file ({str(err).strip()})") from None
     found = meta.get(SCHEMA_KEY.encode())
     check_version(found.decode() if found else None, path)
-    return pq.read_table(path)
+    try:
+        return pq.read_table(path)
+    except (pa.ArrowException, OSError) as err:
+        raise ShardIntegrityError(str(path.parent), path.name, None, f"not a readable Parquet file ({str(err).strip()})") from None
 
 
 REJECT_SCHEMA = pa.schema(
