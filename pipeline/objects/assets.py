@@ -52,7 +52,7 @@ def check_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> None:
         raise ValueError(f"{what}: {int((~np.isfinite(v)).any(axis=1).sum())} vertices are not finite")
     if f.min() < 0 or f.max() >= v.shape[0]:
         raise ValueError(f"{what}: face indices span [{f.min()}, {f.max()}], expected [0, {v.shape[0] - 1}]")
-    extent = v.max(axis=0) - v.min(axis=0)
+    extent = (v.max(axis=0) - v.min(axis=0)).astype(np.float64)  # float32 rounds to 0.11999999731779099
     tri = v[f].astype(np.float64)
     area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
     if extent.min() <= 1e-6 or area <= 1e-12:

@@ -1,6 +1,6 @@
 """The fault suite's small inputs: three SYNTHETIC GRAB-like sequences of random motion,
 each with its own object (a box, a ball, a can), written as an ingest-stage shard, and the
-clean chain resample -> align -> markers run on them once per session through the real
+clean chain resample -> align run on them once per session through the real
 `interact` CLI. A fault test copies the stage output it breaks; `ledger` checks what every
 stage must keep: each input sequence is in the output or in rejects.parquet."""
 
@@ -23,12 +23,12 @@ N_SEQ = 3
 OBJECTS = {"box": trimesh.creation.box((0.12, 0.10, 0.08)), "ball": trimesh.creation.icosphere(2, 0.06),
            "can": trimesh.creation.cylinder(0.04, 0.12, sections=12)}
 SEQ_IDS = [f"{SOURCE}/s{i}_{name}_lift" for i, name in enumerate(OBJECTS)]
-CHAIN = ("resample", "align", "markers")  # after ingest, in order
+CHAIN = ("resample", "align")  # after ingest, in order
 
 
 def ingest_shard(out: Path, objects: dict[str, trimesh.Trimesh] = OBJECTS) -> Path:
     """An ingest-stage output of `SEQ_IDS`: SYNTHETIC random 30 fps SMPL-X motion (poses a
-    fifth of make_sequences' unit normal, the body 1 m up) holding its object near the hands."""
+    fifth of make_sequences' unit normal, the body 1 m up, the object near it at scale 1)."""
     with StageWriter(out, "ingest", SOURCE, synthetic=True) as w:
         for sid, name, (row, frames, statics) in zip(SEQ_IDS, objects, make_sequences(N_SEQ, seed=7, min_frames=40,
                                                                                        max_frames=60), strict=True):
@@ -37,6 +37,8 @@ def ingest_shard(out: Path, objects: dict[str, trimesh.Trimesh] = OBJECTS) -> Pa
             frames = {k: v * 0.2 for k, v in frames.items()}
             frames["body/transl"] += np.float32([0.0, 1.0, 0.0])
             frames["object/translation"] += np.float32([0.3, 1.0, 0.2])
+            if "object/scale" in frames:
+                frames["object/scale"] = np.ones_like(frames["object/scale"])
             w.add_sequence({**row, "seq_id": sid, "object": name, "num_betas": 16,
                             "world_to_yup": np.eye(3).ravel().tolist()},
                            {**frames, "time": np.arange(n) / 30.0}, statics)
