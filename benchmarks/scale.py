@@ -61,10 +61,10 @@ def divide_iterations(params: dict, factor: int) -> None:
 
 
 def project_params(folder: Path, scale: int, sources: list[str], kind: str, workers: int,
-                   quick: int | None = None) -> Path:
+                   quick: int | None = None, seed: int | None = None) -> Path:
     """The checkout's params.yaml with every folder inside ``folder``, ``synth.scale`` =
     ``scale``, only ``sources`` enabled, executor ``kind`` with ``workers``; with ``quick``,
-    the optimiser iterations divided by it (`divide_iterations`)."""
+    the optimiser iterations divided by it (`divide_iterations`); ``seed``: ``synth.seed``."""
     params = yaml.safe_load((REPO / "params.yaml").read_text())
     if quick:
         divide_iterations(params, quick)
@@ -76,6 +76,8 @@ def project_params(folder: Path, scale: int, sources: list[str], kind: str, work
         raise SystemExit(f"--sources must include {missing}: hand_limits.sources estimates the correct stage's "
                          "hand limits from them")
     params["data_dir"] = str(folder / "data")
+    if seed is not None:
+        params["synth"]["seed"] = seed
     params["synth"].update(scale=scale, bodies_dir=str(folder / "bodies"), sources_dir=str(folder / "sources"))
     params["body_models"]["root"] = str(folder / "bodies")
     params["markers"]["cache_dir"] = str(folder / "cache")
@@ -130,17 +132,21 @@ def run_stage(stage: str, source: str | None, params: Path, cwd: Path, log) -> d
     seconds = time.perf_counter() - started
     cpu_after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
-        raise SystemExit(f"{stage} {source or ''}: exit {proc.returncode}; see {log.name}")
+        log.flush()
+        tail = Path(log.name).read_text().splitlines()[-5:]  # the build folder may be removed after this
+        raise SystemExit(f"{stage} {source or ''}: exit {proc.returncode}; {log.name} ends:\n" + "\n".join(tail))
     # user + system time of the stage process and every worker it waited for: core-seconds,
     # which other jobs on the cores inflate far less than wall time
     cpu = (cpu_after.ru_utime - cpu_before.ru_utime) + (cpu_after.ru_stime - cpu_before.ru_stime)
     return {"stage": stage, "source": source, "seconds": seconds, "cpu_seconds": cpu, "peak_pss_mb": peak / 2**20}
 
 
-def run_scale(scale: int, sources: list[str], kind: str, workers: int, root: Path, quick: int | None = None) -> dict:
+def run_scale(scale: int, sources: list[str], kind: str, workers: int, root: Path, quick: int | None = None,
+              seed: int | None = None) -> dict:
     folder = root / f"scale-{scale}"
     folder.mkdir(parents=True)
-    params = project_params(folder, scale, sources, kind, workers, quick)
+    params = project_params(folder, scale, sources, kind, workers, quick, seed)
+    seed = yaml.safe_load(params.read_text())["synth"]["seed"]
     runs = []
     with (folder / "stages.log").open("w") as log:
         for stage, source in steps(sources):
@@ -158,7 +164,7 @@ def run_scale(scale: int, sources: list[str], kind: str, workers: int, root: Pat
         s["seconds"] += r["seconds"]
         s["cpu_seconds"] += r["cpu_seconds"]
         s["peak_pss_mb"] = max(s["peak_pss_mb"], r["peak_pss_mb"])
-    return {"scale": scale, "quick": quick_label(quick), "captured_clips": clips, "captured_frames": frames,
+    return {"scale": scale, "synth_seed": seed, "quick": quick_label(quick), "captured_clips": clips, "captured_frames": frames,
             "release": json.loads(release.read_text()) if release.is_file() else None, "runs": runs,
             "per_stage": dict(per_stage), "total_seconds": sum(r["seconds"] for r in runs),
             "total_cpu_seconds": sum(r["cpu_seconds"] for r in runs)}
@@ -275,6 +281,9 @@ def main() -> None:
     ap.add_argument("--quick", type=int, nargs="?", const=10, default=None, metavar="FACTOR",
                     help="divide the correct / augment optimiser iterations by FACTOR (10 when given alone): "
                          "for scaling runs, not the fixture's timings")
+    ap.add_argument("--synth-seed", type=int, default=None,
+                    help="synth.seed of the fixture (default: params.yaml's); the generator refuses some draws "
+                         "at scales above 1 (a grab drink clip whose body sinks > 3 mm into the mug)")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here (after every scale)")
     where = ap.add_mutually_exclusive_group()
     where.add_argument("--keep", type=Path, default=None, help="build here (kept) instead of a temporary folder")
@@ -295,12 +304,13 @@ def main() -> None:
     results = []
     for scale in args.scales:
         if args.keep:
-            results.append(run_scale(scale, sources, args.kind, args.workers, args.keep, args.quick))
+            results.append(run_scale(scale, sources, args.kind, args.workers, args.keep, args.quick, args.synth_seed))
         else:
             if args.workdir:
                 args.workdir.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(prefix="interact-scale-", dir=args.workdir) as tmp:
-                results.append(run_scale(scale, sources, args.kind, args.workers, Path(tmp), args.quick))
+                results.append(run_scale(scale, sources, args.kind, args.workers, Path(tmp), args.quick,
+                                         args.synth_seed))
         largest_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # Linux: KiB
         if args.json:
             args.json.write_text(json.dumps({"sources": sources, "executor": args.kind, "workers": args.workers,
