@@ -26,7 +26,7 @@ SUFFIX_FORMATS = {".csv": "interact", ".txt": "humanml3d"}
 # Fields after the text: InterAct start, end; HumanML3D tokens, start, end.
 _TRAILING_FIELDS = {"interact": 2, "humanml3d": 3}
 # Line endings: \n, \r\n, and the lone \r of InterAct's text.txt files.
-_LINE_END = re.compile(r"\r\n|\n|\r")
+_LINE_END_BYTES = re.compile(rb"\r\n|\n|\r")
 # One frame at 30 fps: annotation times are rounded by hand.
 DEFAULT_TOLERANCE = 1.0 / 30.0
 
@@ -73,18 +73,23 @@ class Annotations:
         self.n_lines += other.n_lines
 
 
-def split_lines(raw: bytes, file: str) -> tuple[list[str], list[AnnotationIssue]]:
+def split_lines(raw: bytes, file: str) -> tuple[list[str | None], list[AnnotationIssue]]:
     """Lines of a UTF-8 file without their endings (``\\n``, ``\\r\\n``, ``\\r``); a final
-    line ending ends the last line."""
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        line = len(_LINE_END.split(raw[: err.start].decode("utf-8")))
-        return [], [AnnotationIssue(file, line, f"not UTF-8 text ({err.reason} at byte {err.start})")]
-    lines = _LINE_END.split(text)
-    if lines and lines[-1] == "":
+    line ending ends the last line. A line that is not UTF-8 comes back as None with an issue
+    naming it; the other lines, before and after it, are read (line endings are split on
+    as bytes, which never occur inside a UTF-8 sequence)."""
+    lines = _LINE_END_BYTES.split(raw)
+    if lines and lines[-1] == b"":
         lines.pop()
-    return lines, []
+    out: list[str | None] = []
+    issues = []
+    for number, line in enumerate(lines, start=1):
+        try:
+            out.append(line.decode("utf-8"))
+        except UnicodeDecodeError as err:
+            out.append(None)
+            issues.append(AnnotationIssue(file, number, f"not UTF-8 text ({err.reason} at byte {err.start} of the line)"))
+    return out, issues
 
 
 def parse_tokens(field_text: str) -> tuple[tuple[str, str], ...]:
@@ -147,8 +152,11 @@ def parse_text(raw: bytes, fmt: str, file: str, duration: float | None = None,
     lines, issues = split_lines(raw, file)
     out = Annotations(issues=issues, n_lines=len(lines))
     for i, line in enumerate(lines, start=1):
+        if line is None:  # not UTF-8: already an issue
+            continue
         item = parse_line(line, fmt, file, i, duration, tolerance)
         (out.issues if isinstance(item, AnnotationIssue) else out.records).append(item)
+    out.issues.sort(key=lambda issue: issue.line)
     return out
 
 

@@ -73,11 +73,14 @@ def test_file_keeps_every_good_line_and_reports_the_rest(tmp_path: Path):
     assert clip_name(path) == "Date01_Sub01_stool_3"
 
 
-def test_non_utf8_file_is_an_issue(tmp_path: Path):
+def test_a_line_that_is_not_utf8_is_an_issue_and_the_others_are_read(tmp_path: Path):
+    """Guards: one undecodable byte dropped the whole file (its other clips' texts lost)."""
     path = tmp_path / "bad.txt"
-    path.write_bytes(b"ok#0.0#0.0\n\xff\xfe#0.0#0.0\n")
+    path.write_bytes(b"ok#0.0#0.0\r\n\xff\xfe#0.0#0.0\n\xc3\xa9t\xc3\xa9#0.0#0.0\rlast#0.0#0.0")
     got = read_file(path, "interact")
-    assert got.records == [] and got.issues[0].line == 2 and "UTF-8" in got.issues[0].reason
+    assert [(r.text, r.line) for r in got.records] == [("ok", 1), ("\u00e9t\u00e9", 3), ("last", 4)]
+    assert [(i.line, i.reason) for i in got.issues] == [(2, "not UTF-8 text (invalid start byte at byte 0 of the line)")]
+    assert got.n_lines == 4
 
 
 def test_folder_checks_ranges_against_given_durations(tmp_path: Path):
