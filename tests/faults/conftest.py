@@ -25,6 +25,9 @@ OBJECTS = {"box": trimesh.creation.box((0.12, 0.10, 0.08)), "ball": trimesh.crea
            "can": trimesh.creation.cylinder(0.04, 0.12, sections=12)}
 SEQ_IDS = [f"{SOURCE}/s{i}_{name}_lift" for i, name in enumerate(OBJECTS)]
 CHAIN = ("resample", "align")  # after ingest, in order
+# the faults are about the ledger and the messages, not the assets' resolution: a coarse SDF
+# grid and few poses for markers' SMPL-H / SMPL-X correspondence figure
+FAST_MARKERS = {"markers.sdf_spacing": 0.03, "markers.correspondence_poses": 4}
 
 
 def ingest_shard(out: Path, objects: dict[str, trimesh.Trimesh] = OBJECTS) -> Path:
@@ -51,9 +54,10 @@ def ingest_shard(out: Path, objects: dict[str, trimesh.Trimesh] = OBJECTS) -> Pa
 
 def fault_params(folder: Path, bodies: Path, **overrides) -> Path:
     """params.yaml of a project in ``folder``: the one source, the SYNTHETIC models ``bodies``,
-    a serial executor without progress bars, then ``overrides`` (`write_params`' keys)."""
+    a serial executor without progress bars, markers' cheap settings (`FAST_MARKERS`), then
+    ``overrides`` (`write_params`' keys)."""
     return write_params(folder, **{"body_models.root": str(bodies), "executor.kind": "serial",
-                                   "executor.progress": False,
+                                   "executor.progress": False, **FAST_MARKERS,
                                    "sources": {SOURCE: {"root": str(folder / "sources" / SOURCE)}}, **overrides})
 
 

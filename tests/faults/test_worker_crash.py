@@ -9,7 +9,13 @@ with on_error: fail, stops the stage naming it), and every other clip is written
 
 from __future__ import annotations
 
-from pipeline.exec.executors import CRASH_ON_ENV
+import os
+import signal
+
+import pytest
+
+from pipeline.exec import make_executor
+from pipeline.exec.executors import CRASH_ON_ENV, WorkerDied
 from pipeline.store import StageReader
 from tests.faults.conftest import (
     N_SEQ,
@@ -59,3 +65,22 @@ def test_with_on_error_fail_the_stage_stops_naming_the_clip(chain, tmp_path, bod
     text = " ".join(res.stderr.split())
     assert f"resample {SOURCE}: {CRASHING}: {CRASHING}: the worker process running it died (killed by SIGKILL" in text, text
     assert "BrokenProcessPool" not in text and not out.exists()
+
+
+def _dies_on(item: tuple[int, set[int]]) -> int:
+    value, deadly = item
+    if value in deadly:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return value * 10
+
+
+@pytest.mark.parametrize("deadly", [{0}, {2}, {5}, {1, 2}], ids=["first", "middle", "last", "two side by side"])
+def test_the_pool_gives_every_other_item_back_in_order(deadly):
+    """The executor alone: whichever items kill their process, each comes back as WorkerDied
+    and every other item's value in input order (the pool is restarted after each death)."""
+    items = [(v, deadly) for v in range(6)]
+    outcomes = list(make_executor("process", workers=2, progress=False, start_method="fork").map(_dies_on, items))
+    assert [o.item[0] for o in outcomes] == list(range(6))
+    assert [o.value for o in outcomes] == [None if v in deadly else v * 10 for v in range(6)]
+    assert [isinstance(o.error, WorkerDied) for o in outcomes] == [v in deadly for v in range(6)]
+    assert all("killed by SIGKILL" in str(o.error) for o in outcomes if not o.ok)
