@@ -290,7 +290,9 @@ class StageWriter:
 def _write_whole(group: zarr.Group, name: str, value: np.ndarray) -> None:
     arr = group.create_array(name, shape=value.shape, dtype=value.dtype,
                              chunks=value.shape if value.ndim else (), fill_value=0,
-                             compressors=(ZstdCodec(level=ZSTD_LEVEL), Crc32cCodec()))  # damage is an error
+                             compressors=(ZstdCodec(level=ZSTD_LEVEL), Crc32cCodec()),  # damage is an error
+                             # an all-zero value (zero betas) is written too: a missing chunk is damage
+                             config={"write_empty_chunks": True})
     if value.size:
         arr[...] = value
 

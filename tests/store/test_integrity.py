@@ -211,3 +211,19 @@ def test_a_damaged_input_stops_a_sequence_stage(shard, tmp_path):
                            executor=make_executor("serial", 1, False), on_error="skip")
     assert_names(err, out.resolve(), f"frames.zarr/{ARRAY}", seqs[0][0]["seq_id"])
     assert not (tmp_path / "next").exists()
+
+
+def test_all_zero_statics_and_objects_are_data_not_a_missing_chunk(tmp_path):
+    """Zero betas (the mean shape) and an all-zero object array are written as chunks: zarr
+    skips a chunk equal to the fill value unless told not to, which read back as damage."""
+    seqs = make_sequences(2, seed=3)
+    out = tmp_path / "ingest" / "grab"
+    with StageWriter(out, "ingest", "grab", synthetic=True) as w:
+        w.n_input = len(seqs)
+        for row, frames, statics in seqs:
+            w.add_sequence(row, frames, {"betas": np.zeros_like(statics["betas"])})
+        w.add_object("mug", {"vertices": np.zeros((4, 3), np.float32), "faces": np.array([[0, 1, 2]], np.int64)})
+    reader = StageReader(out)
+    reader.check_shards()
+    assert not reader.static(seqs[0][0]["seq_id"], "betas").any()
+    assert not reader.objects()["mug"]["vertices"].any()
