@@ -9,10 +9,19 @@ correct / augment / filter / annotate / split, release). Per stage: wall seconds
 memory as the largest sum of proportional set sizes (PSS) over the stage process and its
 workers (sampled every 0.1 s; a peak shorter than that can be missed); at the end the
 largest resident set of any one process (getrusage of the finished children). A per-source stage's figures are summed (time) and
-maxed (memory) over the sources. Prints a table per scale and writes JSON (--json).
+maxed (memory) over the sources; core-seconds are the user + system time of the stage and
+the workers it waited for. Prints a table per scale and writes JSON (--json) after each.
+
+--quick divides the correct / augment optimiser iterations by 10 (a scaling run, labelled
+so, not the fixture's timings); --report reads such JSON files and prints the tables and
+the projection of the full InterAct-X (paper Table 1) on --cores cores from the per-clip
+costs: a full-iteration run at one scale and quick runs at two or more.
 
     python benchmarks/scale.py                         # all sources, scales 1 4 16
     python benchmarks/scale.py --scales 1 --sources grab behave
+    python benchmarks/scale.py --quick --synth-seed 1 --scales 1 4 --sources grab --json quick.json
+    python benchmarks/scale.py --synth-seed 1 --scales 1 --sources grab --json full.json
+    python benchmarks/scale.py --report quick.json full.json
 """
 
 from __future__ import annotations
@@ -220,7 +229,7 @@ def per_clip_costs(full: dict, quick: list[dict]) -> dict[str, dict[str, float]]
             if stage in ITERATED and same:
                 extra = figures["cpu_seconds"] - same[0]["per_stage"][stage]["cpu_seconds"]
                 marginal += extra / full["captured_clips"]
-        out[stage] = {"naive": naive, "marginal": max(marginal, 0.0)}
+        out[stage] = {"naive": naive, "marginal": max(marginal, 0.0), "resolved": marginal > 0}
     return out
 
 
@@ -256,6 +265,10 @@ def print_projection(p: dict) -> None:
     for stage, c in p["per_clip_core_seconds"].items():
         print(stage.ljust(15) + f"  {c['naive']:17.2f} {c['marginal']:9.2f}   {p['naive']['stage_hours'][stage]:11.2f} "
               f"{p['marginal']['stage_hours'][stage]:9.2f}")
+    unresolved = [s for s, c in p["per_clip_core_seconds"].items() if not c["resolved"]]
+    if unresolved:
+        print(f"  marginal 0: {', '.join(unresolved)}: their core-seconds did not grow with the clips in these runs "
+              "(fixed costs, imports, model loading, dominate; the per-clip part is below what they resolve)")
     for kind in ("naive", "marginal"):
         print(f"  {kind}: {p[kind]['core_hours']:,.0f} core-hours, {p[kind]['hours']:.1f} h on {p['cores']} cores")
 
