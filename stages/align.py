@@ -6,6 +6,8 @@ camera set-up (the ingest row's ``setup``; a sequence without one is its own set
 the source's own calibration ``levelled``, CHAIRS with ``metas.json``, takes part in neither), the
 second levels every sequence with its set-up's plane and cuts it into clips - at the
 segments of ``sources.<source>.annotations`` where a file names the sequence, else evenly.
+Annotation lines that could not be read are listed in ``annotation_rejects.parquet`` (file,
+line, why), apart from ``rejects.parquet``, whose items are the input sequences and clips.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import typer
 
 from pipeline.exec.stage_loop import (
@@ -31,6 +34,7 @@ from pipeline.motion.align import GroundCandidates, align_sequence, ground_candi
 from pipeline.motion.align_config import AlignConfig, SetupGround
 from pipeline.motion.clips import annotated_cuts, even_cuts, official_clip_name
 from pipeline.store import StageReader, StageRefused
+from pipeline.store.tables import REJECT_SCHEMA
 from pipeline.text.annotations import read_path
 from stages.common import (
     FORCE_OPTION,
@@ -45,6 +49,7 @@ from stages.common import (
 )
 
 _layer = lru_cache(maxsize=8)(clip_layer)
+ANNOTATION_REJECTS = "annotation_rejects.parquet"
 
 
 @lru_cache(maxsize=4)
@@ -86,7 +91,7 @@ def align_worker(task: SequenceTask) -> SequenceResult:
         frames, betas, layer, obj, np.asarray(row["world_to_yup"], dtype=float).reshape(3, 3),
         None if ground is None else ground.normal, cfg.ground_frames,
     )
-    result = SequenceResult(rejects=list(config.annotation_issues.get(task.seq_id, [])))
+    result = SequenceResult()
     segments = config.segments.get(task.seq_id, [])
     cuts = annotated_cuts(segments, row["n_frames"], row["fps"]) if segments else \
         [(a, b, "") for a, b in even_cuts(row["n_frames"], cfg.clip_max_frames, cfg.clip_target_frames)]
@@ -173,19 +178,24 @@ def align(
     config = AlignConfig(params.align, str(params.body_models.root), source in params.align.tilt_correction)
     try:
         reader = StageReader(in_dir, source=source)
+        tables = {}
         if config.level_ground:
             config = replace(config, grounds=setup_planes(reader, in_dir, params, config))
         annotations = params.sources[source].annotations if source in params.sources else None
         if annotations is not None:
             segments, issues, files = sequence_segments(reader, Path(annotations))
-            config = replace(config, segments=segments, annotation_issues=issues)
+            config = replace(config, segments=segments)
+            # lines, not input items: kept apart from rejects.parquet (as annotate's text_rejects)
+            tables[ANNOTATION_REJECTS] = pa.Table.from_pylist(
+                [{"stage": "align", "item": item, "reason": reason, "file": item.rsplit(":", 1)[0], "field": "text"}
+                 for lines in issues.values() for item, reason in lines], schema=REJECT_SCHEMA)
             console.print(f"align {source}: {files} annotation files name a sequence; "
                           f"{sum(map(len, segments.values()))} segments, "
                           f"{sum(map(len, issues.values()))} lines skipped", highlight=False)
         writer = run_sequence_stage(
             stage="align", source=source, in_dir=in_dir, out_dir=out,
             worker=align_worker, executor=executor_from(params), config=config,
-            on_error=params.on_error, force=force,
+            on_error=params.on_error, force=force, tables=tables,
         )
     except (StageFailed, StageRefused, FileNotFoundError, ValueError) as err:
         fail(str(err))

@@ -37,5 +37,3 @@ class AlignConfig:
     """set-up key -> its plane (empty before the ground pass and without tilt correction)."""
     segments: Mapping[str, list[tuple[float, float, str]]] = field(default_factory=dict)
     """seq_id -> annotated (start s, end s, "<file>:<line>") to cut at."""
-    annotation_issues: Mapping[str, list[tuple[str, str]]] = field(default_factory=dict)
-    """seq_id -> (item, reason) of annotation lines not read: rejects of that sequence."""

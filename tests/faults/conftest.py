@@ -7,7 +7,6 @@ stage must keep: each input sequence is in the output or in rejects.parquet."""
 from __future__ import annotations
 
 import shutil
-from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -93,19 +92,17 @@ def copy_output(chain: Path, stage: str, to: Path) -> Path:
     return Path(shutil.copytree(stage_output(chain, stage), to))
 
 
-def ledger(src: Path, out: Path, lines: Iterable[str] = ()) -> tuple[StageReader, dict[str, str]]:
+def ledger(src: Path, out: Path) -> tuple[StageReader, dict[str, str]]:
     """The output ``out`` of a stage run on ``src`` and its rejects (item -> reason), asserting
     the ledger: n_input in the manifest is the number of input sequences and equals output
     rows + rejected sequences, and each input sequence is either rejected by its seq_id or in
     the output (as itself or, after align, as its clip ``<seq_id>_<k>``), each output row of
-    one input. ``lines``: reject items that are annotation lines ``<file>:<line>``, not
-    input items (align files them among its rejects, so its manifest counts them too)."""
+    one input."""
     reader = StageReader(out)
     m = reader.manifest()
     inputs = StageReader(src).seq_ids
     rejects = {r["item"]: r["reason"] for r in reader.rejects().to_pylist()}
-    rejected = set(rejects) - set(lines)
-    assert set(rejects) - rejected == set(lines), (rejects, lines)
+    rejected = set(rejects)
     assert m.n_input == len(inputs) == m.n_sequences + len(rejected) and m.n_rejected == len(rejects), m
     parent = {o: [sid for sid in inputs if o == sid or o.startswith(f"{sid}_")] for o in reader.seq_ids}
     assert all(len(p) == 1 for p in parent.values()), parent

@@ -48,9 +48,11 @@ def test_a_line_that_is_not_utf8_is_named_and_every_clip_keeps_its_texts(chain, 
     res = run_stage("align", params, src, aligned)
     assert res.returncode == 0, res.stderr[-3000:]
     assert f"align {SOURCE}: {N_SEQ} annotation files name a sequence; {N_SEQ} segments, 1 lines skipped" in res.stderr
-    reader = ledger(src, aligned, lines=[broken])[0]
-    assert reader.rejects().to_pylist()[0]["reason"] == (
-        "annotation line skipped: " f"{broken}: not UTF-8 text (invalid start byte at byte 12 of the line)")
+    reader, rejects = ledger(src, aligned)
+    assert not rejects  # the line is no input item: it is in annotation_rejects.parquet
+    (line,) = read_table(aligned / "annotation_rejects.parquet").to_pylist()
+    assert (line["item"], line["reason"]) == (
+        broken, "annotation line skipped: " f"{broken}: not UTF-8 text (invalid start byte at byte 12 of the line)")
     assert sorted(r["segment"].rsplit(":", 1)[-1] for r in reader.index.to_pylist()) == ["1"] * N_SEQ
     # annotate: every clip keeps its texts; the broken line is in text_rejects.parquet
     out = tmp_path / "annotate"

@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from pipeline.store import StageReader
+from pipeline.store.tables import read_table
 from tests.stages.conftest import REPO, interact, write_params
 
 
@@ -67,7 +68,9 @@ def test_clips_cut_at_annotated_segments(clean_build, tmp_path):
         np.testing.assert_array_equal(aligned.frames(sid)["body/transl"],
                                       even.frames(whole)["body/transl"][lo:lo + r["n_frames"]])
 
-    rejects = {r["item"]: r["reason"] for r in aligned.rejects().to_pylist()}
+    # annotation lines are no input items: apart from rejects.parquet, whose ledger they would break
+    assert aligned.rejects().num_rows == 0 and aligned.manifest().n_rejected == 0
+    rejects = {r["item"]: r["reason"] for r in read_table(out / "annotation_rejects.parquet").to_pylist()}
     assert set(rejects) == {f"{csv}:4", f"{csv}:5", f"{txt}:3"}
     assert "no '#'" in rejects[f"{csv}:4"]
     assert "outside the sequence" in rejects[f"{csv}:5"]
