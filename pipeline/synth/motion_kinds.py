@@ -684,22 +684,26 @@ def build_exercise(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
 # ---------------------------------------------------------------- GRAB-like table top
 
 
-def _tabletop_path(use: str, rig: Rig, obj: ObjectSpec, rest_local: np.ndarray, holding: Posture) -> list:
-    """Object poses (rot, pos) in the root frame after lift, use, hold, use (back)."""
+def _tabletop_path(use: str, rig: Rig, obj: ObjectSpec, rest_local: np.ndarray, holding: Posture,
+                   clearance: int = 0) -> list:
+    """Object poses (rot, pos) in the root frame after lift, use, hold, use (back); each
+    ``clearance`` step holds the object CLEARANCE_STEP_M farther forward (room for a body
+    that would touch it)."""
     v = obj.mesh.vertices
+    room = CLEARANCE_STEP_M * clearance
     if use == "drink":  # the rim at the mouth, tilted towards the face
         _, joints = _upper_body(rig, holding)
-        cup = joints[J["head"]] + np.array([0.0, -0.06 - 0.5 * (v[:, 1].max() - v[:, 1].min()), 0.12])
-        lifted = (np.eye(3), rest_local + np.array([0.0, 0.15, -0.05]))
+        cup = joints[J["head"]] + np.array([0.0, -0.06 - 0.5 * (v[:, 1].max() - v[:, 1].min()), 0.12 + room])
+        lifted = (np.eye(3), rest_local + np.array([0.0, 0.15, -0.05 + room]))
         at_mouth = (axis_rotation(np.array([1.0, 0.0, 0.0]), -0.9)[0], cup)
         return [lifted, at_mouth, at_mouth, lifted]
     if use == "inspect":  # lift it and turn it to look at it
-        up = rest_local + np.array([0.05, 0.25, -0.05])
+        up = rest_local + np.array([0.05, 0.25, -0.05 + room])
         turned = (_yaw(1.2), up + np.array([0.0, 0.05, 0.0]))
         return [(np.eye(3), up), turned, turned, (np.eye(3), up)]
     # offer it forward, as if passing it
-    up = rest_local + np.array([0.1, 0.2, 0.0])
-    out = (np.eye(3), np.array([0.05, standing_height(rig) + 0.1, 0.48]))
+    up = rest_local + np.array([0.1, 0.2, room])
+    out = (np.eye(3), np.array([0.05, standing_height(rig) + 0.1, 0.48 + room]))
     return [(np.eye(3), up), out, out, (np.eye(3), up)]
 
 
@@ -734,8 +738,8 @@ def build_tabletop(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict, table: Object
     keys = [(t_on, np.eye(3), rest_local), (d.t, np.eye(3), rest_local)]
     t = d.t
     grip = {"right": (point, hand_rot)}
-    for name, (rot, pos) in zip(("lift", "use", "hold", "use"), _tabletop_path(use, rig, obj, rest_local, holding),
-                                strict=True):
+    for name, (rot, pos) in zip(("lift", "use", "hold", "use"),
+                                _tabletop_path(use, rig, obj, rest_local, holding, p.get("clearance", 0)), strict=True):
         t += ph.take(name)
         keys.append((t, rot, _within_reach(rig, holding, grip, rot, pos)))
     d.to(keys[2][0] - d.t, holding)
@@ -758,7 +762,7 @@ BUILDERS = {
 }
 TABLETOP_USES = {"drink": "drink", "tabletop_lift": "inspect", "tabletop_pass": "pass"}
 KINDS = tuple(BUILDERS) + tuple(TABLETOP_USES)
-ROOMY = ("carry", "lift", "exercise", "kick")  # kinds whose builder reads params["clearance"]
+ROOMY = ("carry", "lift", "exercise", "kick", *TABLETOP_USES)  # kinds whose builder reads params["clearance"]
 
 
 def build(kind: str, rig: Rig, source: str, obj_name: str, phases: tuple, params: dict) -> Plan:

@@ -222,3 +222,16 @@ def test_a_kind_that_cannot_make_room_is_refused(body_models_root, monkeypatch):
     with pytest.raises(RuntimeError, match=r"lift with omomo/smallbox: the body sinks .* mm into the object at best "
                                            r"over \d+ placements"):
         motion_kinds.build(spec.kind, body, spec.source, spec.object, spec.phases, dict(spec.params))
+
+
+def test_a_drink_at_the_table_makes_room_for_the_face(body_models_root):
+    """GRAB's third repeat of the mug drink (scale >= 3, seed 0) once stopped the generator:
+    the cup at the mouth sank its subject's face 3.5 mm into it, and table-top kinds had one
+    placement. They step the held object forward now, as the roomy kinds do."""
+    from pipeline.synth.motion_clearance import CHECK_FPS, MAX_BODY_DEPTH_M, body_depth
+    from pipeline.synth.motion_plan import evaluate
+
+    spec = next(s for s in fixture_clips("grab", scale=3) if s.name.startswith("mug_drink") and s.name.endswith("_3"))
+    plan = spec.plan(body_models_root)
+    frames = evaluate(plan, np.arange(0.0, spec.duration, 1.0 / CHECK_FPS))
+    assert body_depth(plan.rig, frames, *_mesh_arrays("grab", spec.object)).max() <= MAX_BODY_DEPTH_M
