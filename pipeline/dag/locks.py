@@ -38,7 +38,7 @@ class Comparison:
     differ: list[tuple[Entry, Entry]] = field(default_factory=list)
     only_first: list[Entry] = field(default_factory=list)
     only_second: list[Entry] = field(default_factory=list)
-    # stages whose outs differ although every dep they recorded is the same in both builds
+    # stages whose outs differ although every dep and param they recorded is the same in both builds
     from_same_inputs: set[str] = field(default_factory=set)
 
     def stages(self, entries: Iterable[Entry]) -> list[str]:
@@ -92,8 +92,19 @@ def compare_builds(first: Path, second: Path) -> Comparison:
             result.differ.append((entry, b[key]))
     result.only_second = [e for k, e in b.items() if k not in a]
     deps_a, deps_b = locked_entries(first, "deps"), locked_entries(second, "deps")
+    params_a, params_b = locked_params(first), locked_params(second)
     for stage in result.differing_stages():
         mine = {k: e.hash for k, e in deps_a.items() if k[1] == stage}
-        if mine and mine == {k: e.hash for k, e in deps_b.items() if k[1] == stage}:
+        if (mine and mine == {k: e.hash for k, e in deps_b.items() if k[1] == stage}
+                and params_a.get(stage) == params_b.get(stage)):
             result.from_same_inputs.add(stage)
     return result
+
+
+def locked_params(root: Path) -> dict[str, dict]:
+    """stage -> the params values its lock entry recorded (file -> {key: value})."""
+    out: dict[str, dict] = {}
+    for path in lock_files(Path(root)):
+        for stage, body in ((yaml.safe_load(path.read_text()) or {}).get("stages") or {}).items():
+            out[stage] = (body or {}).get("params") or {}
+    return out

@@ -45,7 +45,9 @@ class Outcome:
     seconds: float = 0.0
 
     def row(self) -> dict:
-        out = {k: v for k, v in asdict(self).items() if k != "score"}
+        """The results row; ``seconds`` (wall time) is left out: the same inputs must give the
+        same bytes (`interact dag compare`), and the stage prints it per clip."""
+        out = {k: v for k, v in asdict(self).items() if k not in ("score", "seconds")}
         out.update(asdict(self.score) if self.score is not None else {})
         return out
 

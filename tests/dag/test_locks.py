@@ -62,6 +62,18 @@ def test_outputs_are_compared_by_hash_and_a_nondeterministic_stage_is_found(two_
     assert compare_builds(first, first).differ == []
 
 
+def test_a_stage_whose_params_differ_is_not_called_nondeterministic(two_builds, tmp_path):
+    first, _ = two_builds
+    other = tmp_path / "other"
+    shutil.copytree(first, other)
+    lock = other / "dvc.lock"
+    # the lock as DVC writes it for a stage with `params: [seed]` run at another value
+    text = lock.read_text().replace("  noise:\n", "  noise:\n    params:\n      params.yaml:\n        seed: 1\n", 1)
+    lock.write_text(text.replace(locked_entries(first)[("dvc.lock", "noise", "data/noise.bin")].hash, "0" * 32))
+    result = compare_builds(first, other)
+    assert result.differing_stages() == ["noise"] and result.from_same_inputs == set()
+
+
 def test_the_command_names_the_differing_stages_and_honours_allow(two_builds):
     first, second = two_builds
     res = CliRunner().invoke(app, ["compare", str(second), "--root", str(first)])

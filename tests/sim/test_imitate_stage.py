@@ -76,6 +76,7 @@ def test_imitate_tracks_raw_and_corrected_and_reports_the_failed_clip(shards, bo
             assert targets.shape[1] == 63 + 2 and 1 <= len(targets) <= FRAMES - 1
             assert (out / "renders" / variant / controller / "synth__walk.png").stat().st_size > 1000
     rows = json.loads((out / "results.json").read_text())
+    assert rows and all("seconds" not in r for r in rows)  # wall time is no result: the same inputs, the same bytes
     flat = [r for r in rows if r["seq_id"] == "synth/flat"]
     assert len(flat) == 4 and all("object 'plate'" in r["failure"] and "no volume" in r["failure"] for r in flat)
     assert "| raw |" in (out / "success.md").read_text()
