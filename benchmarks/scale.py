@@ -98,13 +98,18 @@ def project_params(folder: Path, scale: int, sources: list[str], kind: str, work
     return path
 
 
-def steps(sources: list[str]) -> list[tuple[str, str | None]]:
-    """(stage, source or None) in the DAG's order."""
+def steps(sources: list[str], until: str | None = None) -> list[tuple[str, str | None]]:
+    """(stage, source or None) in the DAG's order; with ``until``, up to that stage's last run."""
     out: list[tuple[str, str | None]] = [("synth-bodies", None), ("synth-sources", None)]
     out += [(stage, s) for s in sources for stage in PER_SOURCE_FIRST]
     out.append(("hand-limits", None))
     out += [(stage, s) for s in sources for stage in PER_SOURCE_THEN]
     out.append(("release", None))
+    if until is not None:
+        names = [stage for stage, _ in out]
+        if until not in names:
+            raise SystemExit(f"--until {until!r}: expected one of {', '.join(dict.fromkeys(names))}")
+        out = out[: len(names) - names[::-1].index(until)]
     return out
 
 
@@ -151,14 +156,14 @@ def run_stage(stage: str, source: str | None, params: Path, cwd: Path, log) -> d
 
 
 def run_scale(scale: int, sources: list[str], kind: str, workers: int, root: Path, quick: int | None = None,
-              seed: int | None = None) -> dict:
+              seed: int | None = None, until: str | None = None) -> dict:
     folder = root / f"scale-{scale}"
     folder.mkdir(parents=True)
     params = project_params(folder, scale, sources, kind, workers, quick, seed)
     seed = yaml.safe_load(params.read_text())["synth"]["seed"]
     runs = []
     with (folder / "stages.log").open("w") as log:
-        for stage, source in steps(sources):
+        for stage, source in steps(sources, until):
             runs.append(run_stage(stage, source, params, folder, log))
             r = runs[-1]
             print(f"  scale {scale} {stage:14s} {source or '':9s} {r['seconds']:8.1f} s {r['cpu_seconds']:8.1f} cpu s "
@@ -297,6 +302,8 @@ def main() -> None:
     ap.add_argument("--synth-seed", type=int, default=None,
                     help="synth.seed of the fixture (default: params.yaml's); the generator refuses some draws "
                          "at scales above 1 (a grab drink clip whose body sinks > 3 mm into the mug)")
+    ap.add_argument("--until", default=None, metavar="STAGE",
+                    help="stop after this stage (its last source): the stages before it and it alone")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here (after every scale)")
     where = ap.add_mutually_exclusive_group()
     where.add_argument("--keep", type=Path, default=None, help="build here (kept) instead of a temporary folder")
@@ -317,13 +324,14 @@ def main() -> None:
     results = []
     for scale in args.scales:
         if args.keep:
-            results.append(run_scale(scale, sources, args.kind, args.workers, args.keep, args.quick, args.synth_seed))
+            results.append(run_scale(scale, sources, args.kind, args.workers, args.keep, args.quick, args.synth_seed,
+                                     args.until))
         else:
             if args.workdir:
                 args.workdir.mkdir(parents=True, exist_ok=True)
             with tempfile.TemporaryDirectory(prefix="interact-scale-", dir=args.workdir) as tmp:
                 results.append(run_scale(scale, sources, args.kind, args.workers, Path(tmp), args.quick,
-                                         args.synth_seed))
+                                         args.synth_seed, args.until))
         largest_child_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # Linux: KiB
         if args.json:
             args.json.write_text(json.dumps({"sources": sources, "executor": args.kind, "workers": args.workers,

@@ -12,6 +12,7 @@ in a cache folder.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import os
 import tempfile
@@ -146,21 +147,42 @@ def body_layer(
     batch_size: int = 1,
     dtype: Any = None,
 ):
-    """An smplx layer (full 45-dim hands, flat hand mean) built from the model file."""
-    import smplx
+    """An smplx layer (full 45-dim hands, flat hand mean) built from the model file.
+
+    Each call returns a module of its own, but the layers of one model file, ``num_betas``,
+    ``batch_size`` and ``dtype`` share their buffers within a process (shape and pose
+    directions, joint regressor, skinning weights: ~70 MB for SMPL-X); ``v_template`` (a
+    subject's own template, GRAB) replaces only this layer's. A layer per subject then costs
+    its template, not a model. Replace a buffer (``layer.posedirs = ...``) rather than
+    changing it in place: an in-place change would reach every layer of the file.
+    """
     import torch
 
     load_model_data(root, family, gender)  # checks family, counts, readability
     path = _plain_npz(find_model_file(root, family, gender), family, pad_shapedirs=family == "smplh")
+    dtype = dtype or torch.float32
+    stat = path.stat()
+    base = _file_layer(str(path), stat.st_mtime_ns, stat.st_size, family, gender, num_betas, batch_size, dtype)
+    layer = copy.deepcopy(base, memo={id(buffer): buffer for buffer in base.buffers()})
+    if v_template is not None:
+        layer.v_template = torch.tensor(np.asarray(v_template), dtype=dtype)
+    return layer
+
+
+@lru_cache(maxsize=8)
+def _file_layer(path: str, mtime_ns: int, size: int, family: str, gender: str, num_betas: int, batch_size: int,
+                dtype: Any):
+    """The smplx layer of the plain .npz ``path`` with the file's own template (mtime and
+    size in the key: a file rewritten in place is read again)."""
+    import smplx
+
     kwargs: dict[str, Any] = dict(
         model_type=family, gender=gender, num_betas=num_betas, use_pca=False,
-        flat_hand_mean=True, batch_size=batch_size, ext="npz", dtype=dtype or torch.float32,
+        flat_hand_mean=True, batch_size=batch_size, ext="npz", dtype=dtype,
     )
     if family == "smplx":
         kwargs["num_expression_coeffs"] = 10
-    if v_template is not None:
-        kwargs["v_template"] = torch.as_tensor(v_template, dtype=kwargs["dtype"])
-    return smplx.create(str(path), **kwargs)
+    return smplx.create(path, **kwargs)
 
 
 # smplx 0.1.28 caps any model with fewer than 300 shape directions at 10 betas, which

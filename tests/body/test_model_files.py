@@ -123,8 +123,10 @@ def test_amass_style_smplh_npz(tmp_path, body_models_root, n_betas):
     amass = body_layer(tmp_path, "smplh", "female", num_betas=16, dtype=torch.float64)
     assert amass.num_betas == 16
     reference = body_layer(body_models_root, "smplh", "female", num_betas=16, dtype=torch.float64)
-    with torch.no_grad():  # betas beyond the file's directions contribute nothing
-        reference.shapedirs[..., n_betas:] = 0.0
+    # betas beyond the file's directions contribute nothing (a new buffer: layers of one
+    # file share theirs)
+    reference.shapedirs = torch.cat([reference.shapedirs[..., :n_betas],
+                                     torch.zeros_like(reference.shapedirs[..., n_betas:])], dim=-1)
     v_amass, v_ref = _pose_both(amass, reference, "smplh", 16, seed=1)
     assert (v_amass - v_ref).abs().max().item() < 1e-9
 
