@@ -17,7 +17,7 @@ from pipeline.quality.surface import hand_joint_ids
 def test_fast_paths_agree_with_subset_skinning(body_models_root, family, correctives):
     layer = body_layer(body_models_root, family, "neutral", num_betas=16, dtype=torch.float64)
     if correctives:  # the synthetic models have none; real ones do
-        layer.posedirs.data = torch.randn_like(layer.posedirs) * 1e-3
+        layer.posedirs = torch.randn_like(layer.posedirs) * 1e-3  # a new buffer: layers of one file share theirs
     n_joints = int(layer.J_regressor.shape[0])
     g = torch.Generator().manual_seed(0)
     n = 12
