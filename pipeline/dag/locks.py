@@ -59,11 +59,12 @@ def _hash(item: dict) -> str | None:
     return next((str(item[k]) for k in HASH_KEYS if item.get(k)), None)
 
 
-def locked_entries(root: Path, kind: str = "outs") -> dict[tuple[str, str, str], Entry]:
-    """(lockfile, stage, path) -> `Entry` for every ``kind`` (``outs`` | ``deps``) of every
-    stage in the project's lock files. Raises ValueError naming a lock file DVC would not read."""
+def locked_stages(root: Path) -> dict[tuple[str, str], dict]:
+    """(lockfile, stage) -> what the stage's lock entry records (cmd, deps, params, outs), for
+    every lock file of the project, each read once. Raises ValueError naming a lock file DVC
+    would not read."""
     root = Path(root)
-    out: dict[tuple[str, str, str], Entry] = {}
+    out: dict[tuple[str, str], dict] = {}
     for path in lock_files(root):
         rel = path.relative_to(root).as_posix()
         try:
@@ -73,15 +74,25 @@ def locked_entries(root: Path, kind: str = "outs") -> dict[tuple[str, str, str],
         stages = (doc or {}).get("stages")
         if not isinstance(stages, dict):
             raise ValueError(f"{path}: field 'stages': expected a mapping of stage -> deps/outs, found {type(stages).__name__}")
-        for stage, body in stages.items():
-            for item in (body or {}).get(kind) or []:
-                out[(rel, stage, item["path"])] = Entry(stage, rel, item["path"], _hash(item))
+        out.update({(rel, stage): body or {} for stage, body in stages.items()})
     return out
+
+
+def _entries(stages: dict[tuple[str, str], dict], kind: str) -> dict[tuple[str, str, str], Entry]:
+    return {(rel, stage, item["path"]): Entry(stage, rel, item["path"], _hash(item))
+            for (rel, stage), body in stages.items() for item in body.get(kind) or []}
+
+
+def locked_entries(root: Path, kind: str = "outs") -> dict[tuple[str, str, str], Entry]:
+    """(lockfile, stage, path) -> `Entry` for every ``kind`` (``outs`` | ``deps``) of every
+    stage in the project's lock files (see `locked_stages`)."""
+    return _entries(locked_stages(root), kind)
 
 
 def compare_builds(first: Path, second: Path) -> Comparison:
     """Every out the two projects' lock files record, compared by content hash."""
-    a, b = locked_entries(first), locked_entries(second)
+    stages_a, stages_b = locked_stages(first), locked_stages(second)
+    a, b = _entries(stages_a, "outs"), _entries(stages_b, "outs")
     result = Comparison()
     for key, entry in a.items():
         if key not in b:
@@ -91,20 +102,15 @@ def compare_builds(first: Path, second: Path) -> Comparison:
         else:
             result.differ.append((entry, b[key]))
     result.only_second = [e for k, e in b.items() if k not in a]
-    deps_a, deps_b = locked_entries(first, "deps"), locked_entries(second, "deps")
-    params_a, params_b = locked_params(first), locked_params(second)
+    deps_a, deps_b = _entries(stages_a, "deps"), _entries(stages_b, "deps")
     for stage in result.differing_stages():
         mine = {k: e.hash for k, e in deps_a.items() if k[1] == stage}
         if (mine and mine == {k: e.hash for k, e in deps_b.items() if k[1] == stage}
-                and params_a.get(stage) == params_b.get(stage)):
+                and _params(stages_a, stage) == _params(stages_b, stage)):
             result.from_same_inputs.add(stage)
     return result
 
 
-def locked_params(root: Path) -> dict[str, dict]:
-    """stage -> the params values its lock entry recorded (file -> {key: value})."""
-    out: dict[str, dict] = {}
-    for path in lock_files(Path(root)):
-        for stage, body in ((yaml.safe_load(path.read_text()) or {}).get("stages") or {}).items():
-            out[stage] = (body or {}).get("params") or {}
-    return out
+def _params(stages: dict[tuple[str, str], dict], stage: str) -> list:
+    """The params values (file -> {key: value}) that ``stage``'s lock entries recorded."""
+    return [body.get("params") or {} for (_, name), body in sorted(stages.items()) if name == stage]
