@@ -22,6 +22,7 @@ costs: a full-iteration run at one scale and quick runs at two or more.
     python benchmarks/scale.py --quick --synth-seed 1 --scales 1 4 --sources grab --json quick.json
     python benchmarks/scale.py --synth-seed 1 --scales 1 --sources grab --json full.json
     python benchmarks/scale.py --report quick.json full.json
+    python benchmarks/scale.py --report quick.json --by-source   # each source's figures too
 """
 
 from __future__ import annotations
@@ -205,6 +206,29 @@ def print_table(results: list[dict]) -> None:
               f"clips {res['captured_clips'] / max(base['captured_clips'], 1):.2f}")
 
 
+def print_by_source(results: list[dict]) -> None:
+    """Per source, per per-source stage: peak PSS (MB) and core-seconds at each scale, and
+    the memory change from the smallest scale to the largest (the per-stage table above
+    takes the largest over the sources, which can hide one source's growth behind
+    another's larger peak)."""
+    rows: dict[tuple[str, str], dict[int, dict]] = defaultdict(dict)
+    for res in results:
+        for r in res["runs"]:
+            if r["source"]:
+                rows[(r["stage"], r["source"])][res["scale"]] = r
+    if not rows:
+        return
+    scales = [res["scale"] for res in results]
+    print("\nper source" + " " * 15 + "".join(f"  x{s:<3d}   cpu s      MB" for s in scales)
+          + f"   MB x{scales[-1]} - x{scales[0]}")
+    for (stage, source), by_scale in sorted(rows.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        cells = "".join(f"  {by_scale[s]['cpu_seconds']:12.1f} {by_scale[s]['peak_pss_mb']:7.0f}" if s in by_scale
+                        else " " * 22 for s in scales)
+        growth = (f"  {by_scale[scales[-1]]['peak_pss_mb'] - by_scale[scales[0]]['peak_pss_mb']:+8.0f}"
+                  if scales[0] in by_scale and scales[-1] in by_scale else "")
+        print(f"{source:9s} {stage:15s}" + cells + growth)
+
+
 def slope(xs: list[float], ys: list[float]) -> tuple[float, float]:
     """Least-squares line through (xs, ys): (slope, intercept)."""
     x, y = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
@@ -278,12 +302,15 @@ def print_projection(p: dict) -> None:
         print(f"  {kind}: {p[kind]['core_hours']:,.0f} core-hours, {p[kind]['hours']:.1f} h on {p['cores']} cores")
 
 
-def report(paths: list[Path], cores: int) -> None:
-    """The table of every scale in the JSON files of earlier runs and, where one of them ran
-    at full iterations, the projection."""
+def report(paths: list[Path], cores: int, by_source: bool = False) -> None:
+    """The table of every scale in the JSON files of earlier runs (with ``by_source``, each
+    source's too) and, where one of them ran at full iterations, the projection."""
     results = [r for path in paths for r in json.loads(path.read_text())["results"]]
     for label in dict.fromkeys(r["quick"] for r in results):
-        print_table(sorted((r for r in results if r["quick"] == label), key=lambda r: r["scale"]))
+        same = sorted((r for r in results if r["quick"] == label), key=lambda r: r["scale"])
+        print_table(same)
+        if by_source:
+            print_by_source(same)
     full = [r for r in results if not r["quick"]]
     if full:
         quick = sorted((r for r in results if r["quick"]), key=lambda r: r["scale"])
@@ -312,9 +339,10 @@ def main() -> None:
     ap.add_argument("--report", type=Path, nargs="+", default=None, metavar="JSON",
                     help="run nothing: print the tables of earlier --json files and the projection")
     ap.add_argument("--cores", type=int, default=64, help="cores of the cluster in the projection")
+    ap.add_argument("--by-source", action="store_true", help="with --report: each source's figures per stage too")
     args = ap.parse_args()
     if args.report:
-        report(args.report, args.cores)
+        report(args.report, args.cores, args.by_source)
         return
     sources = args.sources or list(yaml.safe_load((REPO / "params.yaml").read_text())["sources"])
     print(f"SYNTHETIC fixture build, sources {', '.join(sources)}, executor {args.kind} x {args.workers}, "
@@ -339,6 +367,7 @@ def main() -> None:
                                              "results": results, "largest_process_mb": largest_child_mb},
                                             indent=2))
     print_table(results)
+    print_by_source(results)
     print(f"largest single stage or worker process: {largest_child_mb:.0f} MB (getrusage of the children)")
 
 
