@@ -179,7 +179,8 @@ SUBJECTS: dict[str, list[tuple[str, str]]] = {
     "grab": [("s1", _M), ("s2", _M), ("s3", _F), ("s4", _F), ("s5", _F), ("s6", _F), ("s7", _F), ("s8", _M),
              ("s9", _M), ("s10", _M)],
     "behave": [(f"Sub{k:02d}", _M if k <= 5 else _F) for k in range(1, 9)],
-    "intercap": [(f"{k:02d}", _M if k in (1, 2, 4, 5, 10) else _F) for k in range(1, 11)],
+    # no 09: its gender is disputed and the native writer writes no clip as it (native/intercap.py)
+    "intercap": [(f"{k:02d}", _M if k in (1, 2, 4, 5, 10) else _F) for k in range(1, 11) if k != 9],
     "chairs": [(f"chairs_sub{k:02d}", _N) for k in range(1, 11)],
     "hodome": [(f"subject{k:02d}", _N) for k in range(1, 11)],
     "omomo": [(f"sub{k}", _M if k % 3 else _F) for k in range(1, 18)],

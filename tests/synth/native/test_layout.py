@@ -66,3 +66,19 @@ def test_refusals_name_the_field(body_models_root):
     many = [dataclasses.replace(clip, subject=f"s{i}", gender="female") for i in range(4)]
     with pytest.raises(ValueError, match="more female subjects than the 3 ids"):
         assign_ids(many, {"female": ("Sub06", "Sub07", "Sub08")})
+
+
+@pytest.mark.parametrize("source", ["grab", "behave", "intercap"])
+def test_the_fixture_subjects_get_native_ids_at_scale_16(source):
+    """The generator's subjects of every repeat must fit the native writer's id pools: at
+    scale >= 8 InterCap's repeats reached subject 09, which the writer leaves out (its
+    gender is disputed), and synth-sources stopped ("more female subjects than the 4 ids")."""
+    from importlib import import_module
+
+    from pipeline.synth.motions import fixture_clips
+
+    pools = import_module(f"pipeline.synth.native.{source}").SUBJECT_POOLS
+    clips = fixture_clips(source, scale=16)
+    ids = assign_ids(clips, pools)
+    assert all(ids[c.subject] in pools[c.gender] for c in clips)
+    assert sorted(set(ids.values())) == sorted(ids.values())  # one native id per subject
