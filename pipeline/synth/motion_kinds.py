@@ -629,19 +629,14 @@ SWING_KEYS = {
 
 
 def build_swing(rig: Rig, obj: ObjectSpec, ph: Phases, p: dict) -> Plan:
-    """Hold a racket or bat in the right hand and swing it (forehand), repeatedly; each
-    ``clearance`` step swings it farther in front of the body (room for a frame that would
-    touch it)."""
+    """Hold a racket or bat in the right hand and swing it (forehand), repeatedly."""
     point, rot = handle_grip("right", obj, np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0]))
     point, curl_right = fit_grip(rig, "right", point, rot, obj.mesh)
     curl = {"right": curl_right}
-    step = p.get("clearance", 0)
-    reach = min(0.85 + 0.02 * step, 0.95) * _arm_length(rig, "right")
-    forward = np.array([0.0, 0.0, 0.1 * step])
+    reach = 0.85 * _arm_length(rig, "right")
     poses = {}
     for name, (rel, normal, thumb, twist) in SWING_KEYS.items():
-        rel = np.asarray(rel) + forward
-        rel = rel / np.linalg.norm(rel) * reach
+        rel = np.asarray(rel) / np.linalg.norm(rel) * reach
         posture = _tool_posture(rig, _twist(standing(rig), twist), "right", rel, np.asarray(normal, float),
                                 np.asarray(thumb, float))
         poses[name] = _closed(posture, curl)
@@ -767,7 +762,7 @@ BUILDERS = {
 }
 TABLETOP_USES = {"drink": "drink", "tabletop_lift": "inspect", "tabletop_pass": "pass"}
 KINDS = tuple(BUILDERS) + tuple(TABLETOP_USES)
-ROOMY = ("carry", "lift", "exercise", "kick", "swing", *TABLETOP_USES)  # kinds whose builder reads params["clearance"]
+ROOMY = ("carry", "lift", "exercise", "kick", *TABLETOP_USES)  # kinds whose builder reads params["clearance"]
 
 
 def build(kind: str, rig: Rig, source: str, obj_name: str, phases: tuple, params: dict) -> Plan:

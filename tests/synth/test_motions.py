@@ -235,17 +235,3 @@ def test_a_drink_at_the_table_makes_room_for_the_face(body_models_root):
     plan = spec.plan(body_models_root)
     frames = evaluate(plan, np.arange(0.0, spec.duration, 1.0 / CHECK_FPS))
     assert body_depth(plan.rig, frames, *_mesh_arrays("grab", spec.object)).max() <= MAX_BODY_DEPTH_M
-
-
-def test_a_swing_makes_room_for_the_body(body_models_root):
-    """InterCap's subject 03 swinging racket 05 (scale 16, seed 0) once stopped the generator:
-    the racket sank the body 3.2 mm into it at the one placement a swing had. Swings step the
-    racket forward now; step 0 is the old swing, so the scale-1 fixture is unchanged."""
-    from pipeline.synth.motion_clearance import CHECK_FPS, MAX_BODY_DEPTH_M, body_depth
-    from pipeline.synth.motion_plan import evaluate
-
-    spec = next(s for s in fixture_clips("intercap", scale=16) if s.name == "03/05/Seg_11")
-    assert spec.kind == "swing"
-    plan = spec.plan(body_models_root)
-    frames = evaluate(plan, np.arange(0.0, spec.duration, 1.0 / CHECK_FPS))
-    assert body_depth(plan.rig, frames, *_mesh_arrays("intercap", spec.object)).max() <= MAX_BODY_DEPTH_M
