@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -312,9 +313,28 @@ def report(paths: list[Path], cores: int, by_source: bool = False) -> None:
         if by_source:
             print_by_source(same)
     full = [r for r in results if not r["quick"]]
+    quick = sorted((r for r in results if r["quick"]), key=lambda r: r["scale"])
     if full:
-        quick = sorted((r for r in results if r["quick"]), key=lambda r: r["scale"])
         print_projection(projection(full[0], quick, cores))
+    elif len(quick) >= 2:
+        print_quick_projection(quick, cores)
+
+
+def print_quick_projection(quick: list[dict], cores: int) -> None:
+    """The projection from quick runs alone, bounded: correct / augment at the quick
+    iterations (a lower bound), and their hours x the quick factor (an upper bound: every
+    part of their per-clip cost counted as if it were iterations)."""
+    factor = int(re.search(r"iterations / (\d+)", quick[0]["quick"]).group(1))
+    p = projection(quick[0], quick, cores)
+    print(f"\nno full-iteration run among these: correct / augment at the quick runs' iterations / {factor} "
+          "in the projection below (a lower bound for them)")
+    print_projection(p)
+    for kind in ("naive", "marginal"):
+        iterated = sum(h for st, h in p[kind]["stage_hours"].items() if st in ITERATED)
+        hours = p[kind]["hours"] + (factor - 1) * iterated
+        core_hours = p[kind]["core_hours"] + (factor - 1) * iterated * cores  # the iterated stages are PARALLEL
+        print(f"  {kind}, correct / augment x {factor} (upper bound): {core_hours:,.0f} core-hours, "
+              f"{hours:.1f} h on {cores} cores")
 
 
 def main() -> None:
